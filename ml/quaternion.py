@@ -37,9 +37,7 @@ def normalized(q: np.ndarray, *, name: str = "quaternion") -> np.ndarray:
     norms = np.linalg.norm(arr, axis=-1, keepdims=True)
     if np.any(norms < MIN_NORM):
         bad = np.argwhere(norms[..., 0] < MIN_NORM)[0]
-        raise ValueError(
-            f"{name}: zero-length quaternion at index {tuple(int(i) for i in bad)}"
-        )
+        raise ValueError(f"{name}: zero-length quaternion at index {tuple(int(i) for i in bad)}")
     return arr / norms
 
 

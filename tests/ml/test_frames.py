@@ -68,8 +68,9 @@ def test_custom_gravity():
 def test_degenerate_clouds_fall_back(name, points, fallback):
     rng = np.random.default_rng(4)
     if name == "vertical rod":
-        points = np.column_stack([rng.normal(0, 0.002, 300), rng.normal(0, 0.001, 300),
-                                  rng.uniform(0, 0.5, 300)])
+        points = np.column_stack(
+            [rng.normal(0, 0.002, 300), rng.normal(0, 0.001, 300), rng.uniform(0, 0.5, 300)]
+        )
     if name == "sphere":
         v = rng.normal(size=(4000, 3))
         points = v / np.linalg.norm(v, axis=1, keepdims=True) * 0.05

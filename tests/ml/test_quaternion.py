@@ -50,7 +50,10 @@ def test_slerp_near_identical_and_endpoints():
 
 def test_matrix_roundtrip_and_product():
     q = _q([1, -1, 0.5], 77)
-    np.testing.assert_allclose(quaternion.to_matrix(quaternion.from_matrix(quaternion.to_matrix(q))),
-                               quaternion.to_matrix(q), atol=1e-12)
+    np.testing.assert_allclose(
+        quaternion.to_matrix(quaternion.from_matrix(quaternion.to_matrix(q))),
+        quaternion.to_matrix(q),
+        atol=1e-12,
+    )
     ident = quaternion.multiply(q, quaternion.inverse(q))
     assert quaternion.angle(ident, np.array([0, 0, 0, 1.0])) < 1e-7

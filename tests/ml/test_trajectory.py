@@ -66,12 +66,14 @@ def test_smooth_step_counts():
 
 
 def test_smooth_keeps_originals_and_respects_steps():
-    traj = np.array([
-        _wp(OPEN, (0.2, 0, 0.1)),
-        _wp(OPEN, (0.05, 0.02, 0.0), axis=(1, 0, 0), deg=90),
-        _wp(CLOSED, (0.0, 0.0, 0.0), axis=(1, 0, 0), deg=90),
-        _wp(CLOSED, (0.0, 0.0, -0.1), axis=(0, 1, 0), deg=-170),
-    ])
+    traj = np.array(
+        [
+            _wp(OPEN, (0.2, 0, 0.1)),
+            _wp(OPEN, (0.05, 0.02, 0.0), axis=(1, 0, 0), deg=90),
+            _wp(CLOSED, (0.0, 0.0, 0.0), axis=(1, 0, 0), deg=90),
+            _wp(CLOSED, (0.0, 0.0, -0.1), axis=(0, 1, 0), deg=-170),
+        ]
+    )
     out = trajectory.smooth(traj)
     _steps_ok(out)
     for row in trajectory.validate(traj):
