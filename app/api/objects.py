@@ -27,9 +27,7 @@ def list_objects(
     fold: Annotated[int | None, Query(ge=0, le=1000, description="Only this fold.")] = None,
 ) -> ObjectPage:
     """Objects ordered by id, with counts of parts and instructions."""
-    return catalog.list_objects(
-        session, limit=limit, offset=offset, category=category, fold=fold
-    )
+    return catalog.list_objects(session, limit=limit, offset=offset, category=category, fold=fold)
 
 
 @router.get("/objects/{object_id}", response_model=ObjectDetail, summary="One object")
