@@ -237,7 +237,7 @@ def _meta(value: Any, where: Where, what: str) -> dict[str, Any]:
     return value
 
 
-def _timestamp(value: Any, where: Where, what: str) -> str:
+def check_timestamp(value: Any, where: Where, what: str) -> str:
     text = _str(value, where, what)
     try:
         datetime.fromisoformat(text.replace("Z", "+00:00"))
@@ -504,11 +504,11 @@ def _decode_demonstration(
         source=_choice(d["source"], SOURCES, where, "source"),
         worker=_str(d["worker"], where, "worker", nullable=True),
         status=_choice(d["status"], STATUSES, where, "status"),
-        created=_timestamp(d["created"], where, "created"),
+        created=check_timestamp(d["created"], where, "created"),
         waypoints=waypoints,
         meta=_meta(d.get("meta", {}), where, "meta"),
     )
-    _check_trajectory(rec.waypoints, where)
+    check_trajectory(rec.waypoints, where)
     return rec, frame
 
 
@@ -526,7 +526,7 @@ def _encode_demonstration(m: DemonstrationRec, where: Where) -> dict[str, Any]:
     }
 
 
-def _check_trajectory(waypoints: np.ndarray, where: Where) -> None:
+def check_trajectory(waypoints: np.ndarray, where: Where) -> None:
     """The shared trajectory contract check (ml.trajectory.validate) with our error location."""
     from ml import trajectory  # local: ml.trajectory may import heavier modules
 
@@ -559,7 +559,7 @@ def world_to_part(waypoints: np.ndarray, origin: Iterable[float], q: Iterable[fl
 # Cross-record checks, shared by the reader and the writer.
 
 
-def _check_references(ds: Dataset) -> None:
+def check_references(ds: Dataset) -> None:
     def unique(ids: Iterable[str], path: str) -> dict[str, int]:
         seen: dict[str, int] = {}
         for line, key in enumerate(ids, start=1):
@@ -744,7 +744,7 @@ def _read_native(root: Path) -> Dataset:
         meshes=meshes,
         generator=generator,
     )
-    _check_references(ds)
+    check_references(ds)
     # World-frame waypoints are converted to the part frame of the instruction's part.
     part_by_id = {p.id: p for p in parts}
     part_of = {i.id: part_by_id[i.part] for i in instructions}
@@ -752,7 +752,7 @@ def _read_native(root: Path) -> Dataset:
         if frame == "world":
             part = part_of[rec.instruction]
             rec.waypoints = world_to_part(rec.waypoints, part.origin, part.q)
-            _check_trajectory(rec.waypoints, Where(DEMONSTRATIONS_FILE, line))
+            check_trajectory(rec.waypoints, Where(DEMONSTRATIONS_FILE, line))
     return ds
 
 
@@ -811,7 +811,7 @@ def write_dataset(ds: Dataset, dir: str | os.PathLike[str], *, overwrite: bool =
         d = _encode_demonstration(m, where)
         checked.demonstrations.append(_decode_demonstration(d, where, None)[0])
         files[DEMONSTRATIONS_FILE].append(d)
-    _check_references(checked)
+    check_references(checked)
     clouds = sorted({o.cloud for o in ds.objects} | {p.cloud for p in ds.parts})
     meshes = sorted({p.mesh for p in ds.parts if p.mesh is not None})
     for rel in clouds:
