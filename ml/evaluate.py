@@ -1,0 +1,260 @@
+"""k-fold cross-validation by object, as in the paper's Table 1 ("Results and Discussions").
+
+Every model sees the same splits: the test tasks of fold ``f`` are the tasks whose
+``task_fold`` is ``f`` (the bundle's folds are object folds, so no test object is ever seen in
+training); the training tasks are the tasks of all other folds that have at least one
+demonstration. A model is fitted on the training tasks (it holds out 10 % of them itself for
+early stopping, paper: "All models which required hyper-parameter tuning used 10% of the
+training data as the validation set") and predicts, for every test task, one demonstration of a
+training task (the trajectory it transfers). That demonstration is scored with DTW-MT against
+the test task's ground truth (:func:`ml.metrics.ground_truth`).
+
+Bad input is refused before any model trains: a fold with no task to score, a fold with no
+training task, fewer folds in the bundle than asked. A model that needs a bundle key that is
+missing (its ``requires``) or whose ``unsupported(bundle)`` gives a reason is reported as
+skipped with that reason; the other rows still run.
+
+Output, :meth:`Evaluation.to_json` (issue 4, item 7)::
+
+    {"ground_truth": {...}, "folds": k, "n_tasks": ..., "n_demos": ...,
+     "models": {NAME: {"accuracy": {"mean", "std"}, "dtw_mt_per_instruction": {"mean", "std"},
+                       "dtw_mt_per_manual": {"mean", "std"} | null,
+                       "curve": [[threshold, accuracy], ...], "per_fold": [...], "seconds": s}
+                | {"skipped": "reason"}}}
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from ml import metrics
+
+
+class Model(Protocol):
+    """What every row of Table 1 implements (PLAN.md, "Learning model interface")."""
+
+    name: str
+    requires: frozenset[str]
+
+    def fit(self, bundle: Any, train_tasks: np.ndarray, *, seed: int) -> None: ...
+
+    def predict(self, bundle: Any, test_tasks: np.ndarray) -> np.ndarray: ...
+
+
+ModelFactory = Callable[[], Model]
+
+REQUIREMENT_EXPERTS = "expert_demos"
+"""Pseudo-key a model may list in ``requires``: the bundle has ``demo_source`` with an expert."""
+
+
+def skip_reason(model: Any, bundle: Any) -> str | None:
+    """Why ``model`` cannot run on ``bundle`` (None when it can).
+
+    Checks each key of ``model.requires`` is a non-empty attribute of the bundle (the pseudo
+    key ``expert_demos`` needs ``demo_source`` with at least one expert), then asks the model's
+    own optional ``unsupported(bundle) -> str | None``.
+    """
+    missing = []
+    for key in sorted(getattr(model, "requires", frozenset())):
+        if key == REQUIREMENT_EXPERTS:
+            src = getattr(bundle, "demo_source", None)
+            if src is None or not np.any(np.asarray(src) == metrics.EXPERT):
+                missing.append("expert demonstrations (demo_source == 1)")
+            continue
+        value = getattr(bundle, key, None)
+        if value is None or len(np.asarray(value)) == 0:
+            missing.append(key)
+    if missing:
+        return "bundle lacks " + ", ".join(missing)
+    check = getattr(model, "unsupported", None)
+    return check(bundle) if callable(check) else None
+
+
+@dataclass(frozen=True)
+class Split:
+    """One fold: the tasks a model is fitted on and the tasks it is scored on."""
+
+    fold: int
+    train_tasks: np.ndarray  # (n_train,) int64
+    test_tasks: np.ndarray  # (n_test,) int64, each with a ground truth
+
+
+def make_splits(bundle: Any, truth: metrics.GroundTruth, folds: int | None = None) -> list[Split]:
+    """Object-fold splits of ``bundle`` (``task_fold``), merged down to ``folds`` if asked.
+
+    With more distinct ``task_fold`` values than ``folds``, the sorted fold ids are dealt round
+    robin into ``folds`` groups (fold id rank modulo ``folds``), which keeps objects whole.
+    Raises ValueError when a fold has no task to score or no task to train on.
+    """
+    task_fold = np.asarray(bundle.task_fold, dtype=np.int64)
+    demo_task = np.asarray(bundle.demo_task, dtype=np.int64)
+    n_tasks = len(task_fold)
+    ids = np.unique(task_fold)
+    if folds is None:
+        folds = len(ids)
+    if folds < 2:
+        raise ValueError(f"cross-validation needs at least 2 folds, got {folds}")
+    if folds > len(ids):
+        raise ValueError(
+            f"asked for {folds} folds but the bundle's task_fold has only {len(ids)} distinct "
+            f"values ({', '.join(map(str, ids))})"
+        )
+    group = np.searchsorted(ids, task_fold) % folds
+    has_demo = np.bincount(demo_task, minlength=n_tasks)[:n_tasks] > 0
+    scorable = truth.demo >= 0
+    splits = []
+    for f in range(folds):
+        test = np.flatnonzero((group == f) & scorable)
+        train = np.flatnonzero((group != f) & has_demo)
+        members = ids[np.arange(len(ids)) % folds == f]
+        if len(test) == 0:
+            raise ValueError(
+                f"fold {f} (task_fold {', '.join(map(str, members))}) has no task to score: "
+                "none of its tasks has a demonstration"
+            )
+        if len(train) == 0:
+            raise ValueError(f"fold {f} has no training task with a demonstration")
+        splits.append(Split(fold=f, train_tasks=train, test_tasks=test))
+    return splits
+
+
+@dataclass
+class Evaluation:
+    """Result of :func:`cross_validate`; ``fold_models`` keeps each model fitted on fold 0."""
+
+    result: dict[str, Any]
+    splits: list[Split]
+    fold_models: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        return self.result
+
+
+def _check_prediction(name: str, pred: Any, split: Split, demo_task: np.ndarray) -> np.ndarray:
+    pred = np.asarray(pred)
+    if pred.shape != (len(split.test_tasks),) or not np.issubdtype(pred.dtype, np.integer):
+        raise ValueError(
+            f"model {name!r} returned predictions of shape {pred.shape} and dtype {pred.dtype}; "
+            f"expected ({len(split.test_tasks)},) integer demonstration indices"
+        )
+    if np.any(pred < 0) or np.any(pred >= len(demo_task)):
+        raise ValueError(f"model {name!r} predicted a demonstration index out of range")
+    if not np.all(np.isin(demo_task[pred], split.train_tasks)):
+        raise ValueError(
+            f"model {name!r} predicted a demonstration of a task outside the training folds"
+        )
+    return pred.astype(np.int64)
+
+
+def cross_validate(
+    bundle: Any,
+    models: Mapping[str, ModelFactory],
+    *,
+    folds: int | None = None,
+    seed: int = 0,
+    keep_fold_models: Sequence[str] = (),
+    keep_going: bool = False,
+    log: Callable[[str], None] | None = None,
+) -> Evaluation:
+    """Cross-validate every model in ``models`` (name -> factory) on ``bundle``.
+
+    ``seed + fold`` seeds each fit. ``keep_fold_models`` names models whose fold-0 fit is kept
+    (for the report's t-SNE figures). With ``keep_going`` a model that raises is reported as
+    ``{"error": message}`` instead of stopping the run. ``log`` receives progress lines.
+    """
+    say = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    if not models:
+        raise ValueError("no model to evaluate")
+    demo_task = np.asarray(bundle.demo_task, dtype=np.int64)
+    dense = metrics.dense_trajectories(bundle)
+    truth = metrics.ground_truth(bundle, dense)
+    splits = make_splits(bundle, truth, folds)
+    manuals = getattr(bundle, "task_manual", None)
+    manuals = None if manuals is None else np.asarray(manuals)
+
+    out: dict[str, Any] = {}
+    kept: dict[str, Any] = {}
+    for name, factory in models.items():
+        probe = factory()
+        reason = skip_reason(probe, bundle)
+        if reason is not None:
+            say(f"{name}: skipped ({reason})")
+            out[name] = {"skipped": reason}
+            continue
+        per_fold: list[dict[str, Any]] = []
+        started = time.perf_counter()
+        try:
+            for split in splits:
+                model = probe if split.fold == 0 else factory()
+                t0 = time.perf_counter()
+                model.fit(bundle, split.train_tasks, seed=seed + split.fold)
+                t1 = time.perf_counter()
+                pred = _check_prediction(
+                    name, model.predict(bundle, split.test_tasks), split, demo_task
+                )
+                t2 = time.perf_counter()
+                values = metrics.score(pred, truth.demo[split.test_tasks], dense)
+                fold_manuals = None if manuals is None else manuals[split.test_tasks]
+                summary = metrics.summarize(values, fold_manuals)
+                summary.update(fold=split.fold, fit_s=t1 - t0, predict_s=t2 - t1)
+                per_fold.append(summary)
+                say(
+                    f"{name}: fold {split.fold} accuracy {summary['accuracy']:.3f} "
+                    f"DTW-MT {summary['dtw_mt_per_instruction']:.2f} ({t2 - t0:.1f} s)"
+                )
+                if split.fold == 0 and name in keep_fold_models:
+                    kept[name] = model
+        except Exception as exc:  # noqa: BLE001 - reported per row when asked to keep going
+            if not keep_going:
+                raise
+            say(f"{name}: error {type(exc).__name__}: {exc}")
+            out[name] = {"error": f"{type(exc).__name__}: {exc}"}
+            continue
+        out[name] = _aggregate(per_fold, manuals is not None)
+        out[name]["seconds"] = time.perf_counter() - started
+
+    result = {
+        "ground_truth": truth.summary(),
+        "folds": len(splits),
+        "n_tasks": int(len(np.asarray(bundle.task_fold))),
+        "n_demos": int(len(demo_task)),
+        "n_tasks_scored": int(sum(len(s.test_tasks) for s in splits)),
+        "n_tasks_without_demonstrations": truth.summary()["tasks_without_demonstrations"],
+        "seed": seed,
+        "models": out,
+    }
+    return Evaluation(result=result, splits=splits, fold_models=kept)
+
+
+def _aggregate(per_fold: list[dict[str, Any]], with_manuals: bool) -> dict[str, Any]:
+    curves = np.array([[acc for _, acc in f["curve"]] for f in per_fold])
+    thresholds = [t for t, _ in per_fold[0]["curve"]]
+    return {
+        "accuracy": metrics.mean_std([f["accuracy"] for f in per_fold]),
+        "dtw_mt_per_instruction": metrics.mean_std([f["dtw_mt_per_instruction"] for f in per_fold]),
+        "dtw_mt_per_manual": (
+            metrics.mean_std([f["dtw_mt_per_manual"] for f in per_fold]) if with_manuals else None
+        ),
+        "curve": [[t, float(a)] for t, a in zip(thresholds, curves.mean(axis=0), strict=True)],
+        "per_fold": [
+            {
+                k: f[k]
+                for k in (
+                    "fold",
+                    "n",
+                    "accuracy",
+                    "dtw_mt_per_instruction",
+                    "dtw_mt_per_manual",
+                    "fit_s",
+                    "predict_s",
+                )
+            }
+            for f in per_fold
+        ],
+    }
