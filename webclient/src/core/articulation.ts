@@ -1,0 +1,85 @@
+/**
+ * Moving parts (paper: "we have overlaid CAD models for parts such as 'handle' so that functional
+ * parts actually move as the user tries to manipulate the object"). A part with an articulation
+ * (`{type: revolute|prismatic|fixed, axis, origin, limits}`, world frame, radians or metres)
+ * follows the closed gripper: from the moment the gripper closes on the part (the grasp sample),
+ * the joint moves by the gripper's rotation about the joint axis (revolute) or its displacement
+ * along it (prismatic), clamped to the limits; when the gripper opens the part stays where it was
+ * released. The joint starts at 0 (the pose the cloud was captured in).
+ */
+
+import { norm3, qaxisAngle, sub3 } from "./quat";
+import { isClosed } from "./gripper";
+
+export interface Articulation {
+  type: "revolute" | "prismatic" | "fixed";
+  axis: [number, number, number];
+  origin: [number, number, number];
+  limits: [number, number];
+}
+
+function dot3(a: readonly number[], b: readonly number[]): number {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+function cross3(a: readonly number[], b: readonly number[]): number[] {
+  return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+}
+
+function clamp(v: number, lo: number, hi: number): number {
+  return Math.min(hi, Math.max(lo, v));
+}
+
+/** Signed angle (radians) turning p0 into p1 about the joint axis through origin. */
+export function angleAbout(art: Articulation, p0: readonly number[], p1: readonly number[]): number {
+  const n = norm3(art.axis);
+  const u = [art.axis[0] / n, art.axis[1] / n, art.axis[2] / n];
+  const a = sub3(p0, art.origin);
+  const b = sub3(p1, art.origin);
+  const ap = sub3(a, u.map((x) => x * dot3(a, u)));
+  const bp = sub3(b, u.map((x) => x * dot3(b, u)));
+  if (norm3(ap) < 1e-9 || norm3(bp) < 1e-9) return 0;
+  return Math.atan2(dot3(cross3(ap, bp), u), dot3(ap, bp));
+}
+
+/**
+ * Joint value at each sample. `points` are the tool positions (world) of the samples, `states`
+ * their gripper states, `grasps(p)` says whether a closing gripper at p holds the part.
+ */
+export function jointTrack(
+  art: Articulation,
+  points: readonly (readonly number[])[],
+  states: readonly number[],
+  grasps: (p: readonly number[]) => boolean,
+): number[] {
+  const out: number[] = [];
+  let value = clamp(0, art.limits[0], art.limits[1]);
+  let grasp: { p: readonly number[]; value: number } | null = null;
+  for (let k = 0; k < points.length; k++) {
+    const closed = isClosed(states[k]);
+    if (!closed) {
+      grasp = null;
+    } else if (grasp === null) {
+      // Closing now: it holds the part only if the fingertips are on it (at its current pose).
+      grasp = grasps(points[k]) ? { p: points[k], value } : { p: points[k], value: Number.NaN };
+    } else if (!Number.isNaN(grasp.value) && art.type !== "fixed") {
+      const n = norm3(art.axis);
+      const delta =
+        art.type === "revolute"
+          ? angleAbout(art, grasp.p, points[k])
+          : dot3(sub3(points[k], grasp.p), art.axis) / n;
+      value = clamp(grasp.value + delta, art.limits[0], art.limits[1]);
+    }
+    out.push(value);
+  }
+  return out;
+}
+
+/** The rigid motion of the part at joint value v: rotation (x-y-z-w) about origin, then offset. */
+export function jointMotion(art: Articulation, v: number): { q: [number, number, number, number]; offset: [number, number, number] } {
+  const n = norm3(art.axis);
+  const u: [number, number, number] = [art.axis[0] / n, art.axis[1] / n, art.axis[2] / n];
+  if (art.type === "revolute") return { q: qaxisAngle(u, v), offset: [0, 0, 0] };
+  if (art.type === "prismatic") return { q: [0, 0, 0, 1], offset: [u[0] * v, u[1] * v, u[2] * v] };
+  return { q: [0, 0, 0, 1], offset: [0, 0, 0] };
+}
