@@ -1,0 +1,272 @@
+"""Data and service commands: ``serve``, ``db upgrade``, ``demo``, ``import``, ``export``.
+
+Bad input exits with status 2 and one line ``FILE:LINE: message`` on stderr; an import either
+loads everything or nothing (app/services/dataset_io.py).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, NoReturn
+
+import typer
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TaskID,
+    TextColumn,
+    TimeElapsedColumn,
+)
+from sqlalchemy import func, select
+
+from app.cli import cli, db_cli
+from app.core.blobs import BlobStore
+from app.core.db import make_engine, make_sessionmaker, session_scope
+from app.core.migrate import current_revision, upgrade
+from app.core.settings import Settings, get_settings
+from app.models import Object
+from app.services.dataset_io import ImportSummary, export_dataset, import_all_or_nothing
+from ml.dataset import Dataset, DatasetError
+
+err = Console(stderr=True)
+out = Console()
+
+EXIT_BAD_INPUT = 2
+
+
+class ImportFormat(StrEnum):
+    auto = "auto"
+    native = "native"
+    robobarista = "robobarista"
+
+
+class ExportFormat(StrEnum):
+    native = "native"
+
+
+def _fail(message: str) -> NoReturn:
+    err.print(message, markup=False, highlight=False)
+    raise typer.Exit(EXIT_BAD_INPUT)
+
+
+def _where(root: Path, exc: DatasetError) -> str:
+    path = Path(exc.path)
+    shown = path if path.is_absolute() or exc.path == str(root) else root / path
+    return f"{shown}:{exc.line}" if exc.line is not None else str(shown)
+
+
+def _settings() -> Settings:
+    try:
+        return get_settings()
+    except ValueError as exc:
+        _fail(f"configuration error: {exc}")
+
+
+@contextmanager
+def _progress() -> Iterator[Progress]:
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=err,
+        transient=False,
+    ) as bar:
+        yield bar
+
+
+def _import(settings: Settings, ds: Dataset, root: Path | None) -> ImportSummary:
+    engine = make_engine(settings.database_url, echo=settings.db_echo)
+    try:
+        with _progress() as bar:
+            tasks: dict[str, TaskID] = {}
+
+            def report(stage: str, done: int, total: int) -> None:
+                label = {"clouds": "storing clouds", "rows": "inserting rows"}.get(stage, stage)
+                if stage not in tasks:
+                    tasks[stage] = bar.add_task(label, total=total)
+                bar.update(tasks[stage], completed=done, total=total)
+
+            try:
+                return import_all_or_nothing(
+                    make_sessionmaker(engine), ds, BlobStore(settings.blobs_dir), progress=report
+                )
+            except DatasetError as exc:
+                bar.stop()
+                where = _where(root, exc) if root is not None else exc.path
+                _fail(f"{where}: {exc.message}\nnothing was imported")
+    finally:
+        engine.dispose()
+
+
+def _print_summary(summary: ImportSummary, seconds: float) -> None:
+    out.print(
+        f"imported {summary.objects} objects, {summary.parts} parts, {summary.manuals} manuals, "
+        f"{summary.instructions} instructions, {summary.demonstrations} demonstrations "
+        f"({summary.workers} new workers, {summary.blobs_created} new blobs) in {seconds:.1f} s",
+        highlight=False,
+    )
+
+
+def _object_count(settings: Settings) -> int:
+    engine = make_engine(settings.database_url)
+    try:
+        with session_scope(make_sessionmaker(engine)) as session:
+            return session.scalar(select(func.count(Object.id))) or 0
+    finally:
+        engine.dispose()
+
+
+@db_cli.command("upgrade")
+def db_upgrade(
+    revision: Annotated[str, typer.Option(help="Target Alembic revision.")] = "head",
+) -> None:
+    """Migrate the database (ROBOBARISTA_DATABASE_URL) to the newest schema (Alembic)."""
+    settings = _settings()
+    upgrade(settings.database_url, revision)
+    engine = make_engine(settings.database_url)
+    try:
+        out.print(f"database at revision {current_revision(engine)}", highlight=False)
+    finally:
+        engine.dispose()
+
+
+@db_cli.command("current")
+def db_current() -> None:
+    """Print the Alembic revision the database is at ("none" before the first upgrade)."""
+    engine = make_engine(_settings().database_url)
+    try:
+        out.print(current_revision(engine) or "none", highlight=False)
+    finally:
+        engine.dispose()
+
+
+@cli.command()
+def serve(
+    host: Annotated[
+        str | None, typer.Option(help="Interface to bind [default: 127.0.0.1].")
+    ] = None,
+    port: Annotated[int | None, typer.Option(help="Port to listen on [default: 8000].")] = None,
+) -> None:
+    """Serve the API and the editor with uvicorn; migrates the database at start-up."""
+    import uvicorn
+
+    from app.main import create_app
+
+    settings = _settings()
+    uvicorn.run(
+        create_app(settings),
+        host=host or settings.host,
+        port=port or settings.port,
+        log_level=settings.log_level,
+        proxy_headers=True,
+    )
+
+
+@cli.command()
+def demo(
+    objects: Annotated[int, typer.Option(min=1, help="Number of synthetic objects.")] = 40,
+    seed: Annotated[int, typer.Option(help="Random seed (same seed, same dataset).")] = 0,
+    if_empty: Annotated[
+        bool, typer.Option("--if-empty", help="Do nothing when the database already has objects.")
+    ] = False,
+) -> None:
+    """Generate a synthetic dataset (ml.synthetic) and import it, all or nothing.
+
+    The generator builds objects from a body and parts (knobs, levers, nozzles...), manuals with
+    synonyms, expert trajectories and noisy crowd demonstrations (docs/synthetic.md).
+    """
+    settings = _settings()
+    upgrade(settings.database_url)
+    if if_empty:
+        count = _object_count(settings)
+        if count:
+            out.print(f"database already has {count} objects; nothing to do", highlight=False)
+            return
+    from ml.synthetic import generate
+
+    start = time.perf_counter()
+    with err.status(f"generating {objects} synthetic objects (seed {seed})"):
+        ds = generate(objects, seed=seed)
+    generated = time.perf_counter() - start
+    err.print(f"generated in {generated:.1f} s", highlight=False)
+    summary = _import(settings, ds, None)
+    _print_summary(summary, time.perf_counter() - start)
+
+
+@cli.command("import")
+def import_(
+    directory: Annotated[
+        Path, typer.Argument(help="Dataset directory (format v1 or the original layout).")
+    ],
+    format: Annotated[
+        ImportFormat,
+        typer.Option(
+            "--format",
+            help="auto: the original Robobarista layout when folds.json exists, else native v1.",
+        ),
+    ] = ImportFormat.auto,
+) -> None:
+    """Import a dataset directory into the database, all or nothing.
+
+    Any problem (missing file, malformed JSON/YAML, NaN, zero quaternion, unknown part, a path
+    leaving the directory...) prints FILE:LINE: message, exits with status 2 and imports nothing.
+    """
+    from ml.dataset import read_dataset
+
+    settings = _settings()
+    upgrade(settings.database_url)
+    start = time.perf_counter()
+    try:
+        with err.status(f"reading {directory}"):
+            ds = read_dataset(directory, format=format.value)
+    except DatasetError as exc:
+        _fail(f"{_where(directory, exc)}: {exc.message}\nnothing was imported")
+    summary = _import(settings, ds, directory)
+    _print_summary(summary, time.perf_counter() - start)
+
+
+@cli.command()
+def export(
+    directory: Annotated[Path, typer.Argument(help="Where to write (absent or empty).")],
+    format: Annotated[
+        ExportFormat, typer.Option("--format", help="native: dataset directory format v1.")
+    ] = ExportFormat.native,
+    name: Annotated[str, typer.Option(help="Dataset name in dataset.json.")] = "robobarista-export",
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Replace a dataset already in DIRECTORY.")
+    ] = False,
+) -> None:
+    """Export the whole database as a dataset directory (docs/dataset-format.md)."""
+    from ml.dataset import write_dataset
+
+    settings = _settings()
+    upgrade(settings.database_url)
+    engine = make_engine(settings.database_url)
+    start = time.perf_counter()
+    try:
+        with session_scope(make_sessionmaker(engine)) as session:
+            ds = export_dataset(session, BlobStore(settings.blobs_dir), name=name)
+    finally:
+        engine.dispose()
+    if directory.exists() and not directory.is_dir():
+        _fail(f"{directory}: exists and is not a directory")
+    if directory.is_dir() and any(directory.iterdir()) and not overwrite:
+        _fail(f"{directory}: not empty (pass --overwrite to replace a dataset there)")
+    try:
+        write_dataset(ds, directory, overwrite=overwrite)
+    except DatasetError as exc:
+        _fail(f"{exc}")
+    out.print(
+        f"exported {len(ds.objects)} objects, {len(ds.parts)} parts, "
+        f"{len(ds.instructions)} instructions, {len(ds.demonstrations)} demonstrations "
+        f"to {os.fspath(directory)} in {time.perf_counter() - start:.1f} s",
+        highlight=False,
+    )
