@@ -121,6 +121,8 @@ class Object(Base):
     #: Scene cloud (world frame) in the WebGL wire layout (docs/point-cloud-wire.md).
     cloud_blob: Mapped[str] = mapped_column(ForeignKey("blobs.sha256"))
     point_count: Mapped[int] = mapped_column(Integer)
+    #: Relative path of the cloud in the dataset it was imported from (export reuses it).
+    cloud_path: Mapped[str | None] = mapped_column(String(500))
     meta: Mapped[dict[str, Any]] = mapped_column(default=dict)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
@@ -154,11 +156,13 @@ class Part(Base):
     label: Mapped[str | None] = mapped_column(String(50), index=True)
     cloud_blob: Mapped[str] = mapped_column(ForeignKey("blobs.sha256"))
     point_count: Mapped[int] = mapped_column(Integer)
+    cloud_path: Mapped[str | None] = mapped_column(String(500))
     frame_origin: Mapped[list[Any]] = mapped_column()
     frame_q: Mapped[list[Any]] = mapped_column()
     articulation: Mapped[dict[str, Any] | None] = mapped_column()
     #: Optional glTF binary mesh (y-up as glTF requires).
     mesh_blob: Mapped[str | None] = mapped_column(ForeignKey("blobs.sha256"))
+    mesh_path: Mapped[str | None] = mapped_column(String(500))
     meta: Mapped[dict[str, Any]] = mapped_column(default=dict)
 
     object: Mapped[Object] = relationship(back_populates="parts")

@@ -7,12 +7,15 @@ connection in ``config.attributes["connection"]``), and offline ``--sql`` mode.
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 from logging.config import fileConfig
 from typing import Any, Literal
 
 from alembic import context
 from sqlalchemy import Connection
 
+import app
 from app.core.db import make_engine
 from app.core.settings import get_settings
 from app.models import Base, UTCDateTime
@@ -21,6 +24,11 @@ config = context.config
 if config.config_file_name is not None and not config.attributes.get("skip_logging"):
     fileConfig(config.config_file_name, disable_existing_loggers=False)
 
+# Every table module shares app.models.Base; import them all (app/models.py, app/*_models.py)
+# so that autogenerate sees every table.
+for _module in pkgutil.iter_modules(app.__path__):
+    if _module.name == "models" or _module.name.endswith("_models"):
+        importlib.import_module(f"app.{_module.name}")
 target_metadata = Base.metadata
 
 

@@ -259,6 +259,7 @@ def import_dataset(
             fold=o.fold,
             cloud_blob=key,
             point_count=count,
+            cloud_path=o.cloud,
             meta=dict(o.meta),
         )
     parts: dict[str, Part] = {}
@@ -271,10 +272,12 @@ def import_dataset(
             label=p.label,
             cloud_blob=key,
             point_count=count,
+            cloud_path=p.cloud,
             frame_origin=[float(v) for v in p.origin],
             frame_q=[float(v) for v in p.q],
             articulation=_articulation_json(p.articulation),
             mesh_blob=mesh_key[p.mesh] if p.mesh is not None else None,
+            mesh_path=p.mesh,
             meta=dict(p.meta),
         )
     manuals: dict[str, Manual] = {}
@@ -354,11 +357,21 @@ def import_all_or_nothing(
 # Export
 
 
-def _asset_path(kind: str, key: str, blob: str, ext: str, used: dict[str, str]) -> str:
-    """``clouds/<key>.ply`` when the key is a plain path and free, else by digest."""
-    rel = f"{kind}/{key}.{ext}" if _SAFE_KEY.match(key) else f"{kind}/{blob[:16]}.{ext}"
-    if used.get(rel, blob) != blob:
-        rel = f"{kind}/{blob[:16]}.{ext}"
+def _asset_path(
+    kind: str, stored: str | None, key: str, blob: str, ext: str, used: dict[str, str]
+) -> str:
+    """The dataset path of an asset: the path it was imported from when that is still free
+    (another row may hold the same path with other bytes), else ``<kind>/<key>.<ext>`` when
+    the key is a plain path, else a name from the digest."""
+    candidates = [stored] if stored else []
+    if _SAFE_KEY.match(key):
+        candidates.append(f"{kind}/{key}.{ext}")
+    candidates.append(f"{kind}/{blob[:16]}.{ext}")
+    for rel in candidates:
+        if used.get(rel, blob) == blob:
+            used[rel] = blob
+            return rel
+    rel = f"{kind}/{blob}.{ext}"
     used[rel] = blob
     return rel
 
@@ -384,8 +397,8 @@ def export_dataset(
     clouds: dict[str, Cloud] = {}
     meshes: dict[str, bytes] = {}
 
-    def cloud_path(key: str, blob: str) -> str:
-        rel = _asset_path("clouds", key, blob, "ply", used)
+    def cloud_path(stored: str | None, key: str, blob: str) -> str:
+        rel = _asset_path("clouds", stored, key, blob, "ply", used)
         if rel not in clouds:
             points, colors = cloud_wire.decode(blobs.read(blob))
             clouds[rel] = Cloud(points=points, colors=colors)
@@ -402,7 +415,7 @@ def export_dataset(
                 name=obj.name,
                 category=obj.category,
                 fold=obj.fold,
-                cloud=cloud_path(obj.key, obj.cloud_blob),
+                cloud=cloud_path(obj.cloud_path, obj.key, obj.cloud_blob),
                 meta=dict(obj.meta),
             )
         )
@@ -410,7 +423,7 @@ def export_dataset(
             part_keys[part.id] = part.key
             mesh = None
             if part.mesh_blob is not None:
-                mesh = _asset_path("meshes", part.key, part.mesh_blob, "glb", used)
+                mesh = _asset_path("meshes", part.mesh_path, part.key, part.mesh_blob, "glb", used)
                 meshes.setdefault(mesh, blobs.read(part.mesh_blob))
             art = part.articulation
             parts.append(
@@ -419,7 +432,7 @@ def export_dataset(
                     object=obj.key,
                     name=part.name,
                     label=part.label,
-                    cloud=cloud_path(part.key, part.cloud_blob),
+                    cloud=cloud_path(part.cloud_path, part.key, part.cloud_blob),
                     origin=tuple(part.frame_origin),
                     q=tuple(part.frame_q),
                     articulation=None
