@@ -15,7 +15,7 @@ from fastapi import FastAPI
 from fastapi.middleware.gzip import GZipMiddleware
 from starlette.concurrency import run_in_threadpool
 
-from app.api import assets, health, objects
+from app.api import assets, crowd, health, objects, pages
 from app.api.errors import install_error_handlers
 from app.core.blobs import BlobStore
 from app.core.db import make_engine, make_sessionmaker
@@ -56,4 +56,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(health.router)
     app.include_router(objects.router)
     app.include_router(assets.router)
+    app.include_router(crowd.router)
+    app.include_router(pages.router)
     return app
