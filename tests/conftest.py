@@ -57,7 +57,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from sqlalchemy import Engine, create_engine, func, inspect, select, text
+from sqlalchemy import Engine, MetaData, create_engine, func, inspect, select, text
 from sqlalchemy.engine import make_url
 from sqlalchemy.exc import OperationalError
 from sqlalchemy.orm import Session, sessionmaker
@@ -176,13 +176,30 @@ def _pg_schema(request: pytest.FixtureRequest) -> Iterator[str]:
         admin.dispose()
 
 
+_PG_CLEANUP: dict[str, str] = {}
+
+
+def _pg_cleanup_sql(engine: Engine, url: str) -> str:
+    """DELETE every table child-first and restart the id sequences (much faster than TRUNCATE
+    on a dozen tiny tables); computed once per schema."""
+    if url not in _PG_CLEANUP:
+        meta = MetaData()
+        meta.reflect(engine)
+        tables = [t.name for t in reversed(meta.sorted_tables) if t.name != "alembic_version"]
+        with engine.connect() as conn:
+            schema = conn.execute(text("SELECT current_schema()")).scalar_one()
+            sequences = conn.execute(
+                text("SELECT sequencename FROM pg_sequences WHERE schemaname = :s"), {"s": schema}
+            ).scalars()
+            restarts = [f'ALTER SEQUENCE "{q}" RESTART WITH 1' for q in sequences]
+        _PG_CLEANUP[url] = "; ".join([f'DELETE FROM "{n}"' for n in tables] + restarts)
+    return _PG_CLEANUP[url]
+
+
 def _pg_db(url: str, tmp_path: Path) -> TestDatabase:
     engine = make_engine(url)
-    tables = [n for n in inspect(engine).get_table_names() if n != "alembic_version"]
-    if tables:
-        quoted = ", ".join(f'"{n}"' for n in tables)
-        with engine.begin() as conn:
-            conn.execute(text(f"TRUNCATE TABLE {quoted} RESTART IDENTITY CASCADE"))
+    with engine.begin() as conn:
+        conn.exec_driver_sql(_pg_cleanup_sql(engine, url))
     return TestDatabase("postgresql", url, engine, make_sessionmaker(engine), tmp_path)
 
 
@@ -362,7 +379,9 @@ def build_dataset(
             )
             ikey = f"{manual}/s{j + 1}"
             instructions.append(
-                InstructionRec(ikey, okey, manual, "Make an espresso", j + 1, f"Turn part {j}", pkey)
+                InstructionRec(
+                    ikey, okey, manual, "Make an espresso", j + 1, f"Turn part {j}", pkey
+                )
             )
             for k in range(demos_per_instruction):
                 m = 3 + k
