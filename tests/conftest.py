@@ -26,7 +26,8 @@ Use ``sqlite_db`` for a test that needs a database but has nothing backend-speci
 Web app and live server
 -----------------------
 * ``settings``: ``db.settings()`` (env ``test``, migrations already done).
-* ``client``: a ``fastapi.testclient.TestClient`` over ``create_app(settings)``, lifespan run.
+* ``client``: a ``fastapi.testclient.TestClient`` over ``create_app(settings)``, lifespan run;
+  the test fails if any request reached the catch-all 500 handler.
 * ``serve_app``: a factory ``serve_app(app) -> base_url`` that runs a REAL uvicorn server for any
   ASGI app on a free 127.0.0.1 port in a background thread (stopped at teardown). Browser tests
   use it as ``base = serve_app(create_app(db.settings()))``.
@@ -38,10 +39,13 @@ Data
 ``make_dataset(n_objects=2, ...)`` builds a small, fully valid ``ml.dataset.Dataset`` by hand
 (clouds, part frames, articulations, a mesh, manuals, expert and crowd demonstrations with
 workers and meta) for tests that must not depend on the synthetic generator.
+``seed_db(ds=None)`` imports a dataset (default ``make_dataset()``) into ``db`` with the real
+importer, blobs under ``db.settings().blobs_dir``, and returns the dataset.
 """
 
 from __future__ import annotations
 
+import logging
 import os
 import re
 import secrets
@@ -235,14 +239,31 @@ def settings(db: TestDatabase) -> Settings:
     return db.settings()
 
 
+class _Records(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__(level=logging.ERROR)
+        self.records: list[logging.LogRecord] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.records.append(record)
+
+
 @pytest.fixture
 def client(settings: Settings) -> Iterator[Any]:
+    """TestClient over ``create_app(settings)``; fails the test if a route hit the 500 handler."""
     from fastapi.testclient import TestClient
 
     from app.main import create_app
 
-    with TestClient(create_app(settings), raise_server_exceptions=True) as test_client:
-        yield test_client
+    catcher = _Records()
+    errors_log = logging.getLogger("app.errors")
+    errors_log.addHandler(catcher)
+    try:
+        with TestClient(create_app(settings), raise_server_exceptions=True) as test_client:
+            yield test_client
+    finally:
+        errors_log.removeHandler(catcher)
+    assert not catcher.records, f"a route reached the 500 handler: {catcher.records[0].msg}"
 
 
 def _free_socket() -> socket.socket:
@@ -410,3 +431,17 @@ def build_dataset(
 def make_dataset() -> Callable[..., Any]:
     """``make_dataset(n_objects=2, parts_per_object=2, demos_per_instruction=2, points=50)``."""
     return build_dataset
+
+
+@pytest.fixture
+def seed_db(db: TestDatabase) -> Callable[..., Any]:
+    """``seed_db(ds=None) -> Dataset``: import ``ds`` (default: ``build_dataset()``) into db."""
+    from app.core.blobs import BlobStore
+    from app.services.dataset_io import import_all_or_nothing
+
+    def seed(ds: Any = None) -> Any:
+        ds = ds if ds is not None else build_dataset()
+        import_all_or_nothing(db.sessionmaker, ds, BlobStore(db.settings().blobs_dir))
+        return ds
+
+    return seed
