@@ -1,0 +1,445 @@
+"""DTW-MT, the paper's distance between manipulation trajectories (Section "Loss Function for
+Manipulation Trajectory"), for one pair and as a fast parallel pairwise matrix.
+
+Definition (docs/dtw-mt.md has the full story). For waypoints ``a``, ``b`` of two ``(m, 8)``
+trajectories ``[g, tx, ty, tz, qx, qy, qz, qw]`` (part frame, metres):
+
+    c(a, b) = w(a) w(b) (d_T / alpha_T + d_R / alpha_R) (1 + beta d_G)
+    d_T = ||t_a - t_b||_2                       metres
+    d_R = 2 acos(|q_a . q_b|)                   degrees (angle of the relative rotation)
+    d_G = 1 if g_a != g_b else 0                (the paper prints 1(g_a = g_b): a typo; the
+                                                 authors' tool penalises a mismatch)
+    w(a) = exp(-gamma ||t_a||_2)                distance from the part-frame origin
+
+with alpha_T = 0.0075 m, alpha_R = 3.75 degrees, beta = 1, gamma = 4. The DP matrix D has
+D(1, 1) = c(1, 1), the first column/row D(i, 1) = sum_{k <= i} c(a_k, b_1) (the paper's
+equation, ``first_row="paper"``) or, with ``first_row="tool"``, D(i, 1) = c(a_i, b_1) +
+sum_{k < i} D(k, 1) (what the authors' released tool computes), and the inner cells
+D(i, j) = c(a_i, b_j) + min(D(i-1, j-1), D(i-1, j), D(i, j-1)). The distance is
+D(m_A, m_B) divided by the number of cells on the optimal warping path.
+
+Warping path and ties: the path is the chain of the DP's own argmin choices, walked back from
+(m_A, m_B). When two or three predecessors have exactly the same cost (duplicated waypoints,
+zero costs), the one whose optimal path from (1, 1) is shorter wins, then the diagonal, then
+(i-1, j), then (i, j-1). The normaliser is therefore the length of the shortest minimum-cost
+path, which makes the distance exactly symmetric; without ties the path is the one tslearn
+returns (same preference order).
+
+Numerics: d_R is evaluated as ``4 asin(||q_a - s q_b|| / 2)`` with ``s = sign(q_a . q_b)``,
+which equals ``2 acos(|q_a . q_b|)`` for unit quaternions but is exact near 0 (acos loses half
+its digits there: 2 acos(1 - 2^-53) is 3e-8 rad, not 0), so equal trajectories score exactly
+0. ``asin`` on its range [0, sin(pi/4)] is a fixed polynomial (relative error < 1e-15), which
+lets the compiler vectorise the local-cost loop. The only fast-math flag is FMA contraction in
+the local cost (ulp-level differences); the DP is plain IEEE arithmetic.
+
+Speed: a numba kernel, parallel over pairs (``prange``), local costs computed on the fly for
+strips of 4 rows (cache-resident tiles), the DP advanced 4 rows at a time so that 4
+dependency chains overlap. Memory: the packed trajectories (linear in the number of
+waypoints), the output, and per thread one ``m_A x m_B`` DP buffer for walking the path back.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+from ml.trajectory import validate
+
+# Powers-of-y coefficients of g(y) = (asin(sqrt y) / sqrt y - 1) / y on y in [0, 1/2]:
+# least-squares Chebyshev fit (400 nodes, degree 16) of the Taylor series, converted to
+# powers. asin(h) = h + h * y * g(y), y = h^2; max relative error 4.4e-16 for h <= sin(pi/4).
+_G0, _G1, _G2, _G3, _G4, _G5, _G6, _G7, _G8 = (
+    0.16666666666666718,
+    0.07499999999938775,
+    0.04464285725683902,
+    0.030381936007107688,
+    0.022372487872761138,
+    0.0173450056566019,
+    0.014085198743013104,
+    0.010259612154740206,
+    0.019686609529330545,
+)
+_G9, _G10, _G11, _G12, _G13, _G14, _G15, _G16 = (
+    -0.04725539238393175,
+    0.2373089348674487,
+    -0.6945575624023275,
+    1.5648836903400085,
+    -2.4627067172514705,
+    2.65034266516689,
+    -1.7319784859571532,
+    0.5407003675685916,
+)
+_STRIP = 4  # DP rows advanced together
+
+
+@dataclass(frozen=True)
+class DTWParams:
+    """DTW-MT parameters (paper footnote: 0.0075 m, 3.75 degrees, 1, 4).
+
+    alpha_t: translation scale (m); alpha_r_deg: rotation scale (degrees); beta: gripper
+    mismatch weight; gamma: waypoint weight decay (1/m); first_row: "paper" (the equation,
+    default) or "tool" (the authors' released tool; see the module docstring).
+    """
+
+    alpha_t: float = 0.0075
+    alpha_r_deg: float = 3.75
+    beta: float = 1.0
+    gamma: float = 4.0
+    first_row: Literal["paper", "tool"] = "paper"
+
+    def __post_init__(self) -> None:
+        for key in ("alpha_t", "alpha_r_deg"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"DTWParams.{key} must be a positive number, got {value!r}")
+        for key in ("beta", "gamma"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"DTWParams.{key} must be a number >= 0, got {value!r}")
+        if self.first_row not in ("paper", "tool"):
+            raise ValueError(
+                f"DTWParams.first_row must be 'paper' or 'tool', got {self.first_row!r}"
+            )
+
+
+DEFAULT_PARAMS = DTWParams()
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _asin(h: float) -> float:
+    """asin(h) for h in [0, ~0.7072] by the polynomial above (no libm call: vectorisable)."""
+    y = h * h
+    p = _G16
+    p = p * y + _G15
+    p = p * y + _G14
+    p = p * y + _G13
+    p = p * y + _G12
+    p = p * y + _G11
+    p = p * y + _G10
+    p = p * y + _G9
+    p = p * y + _G8
+    p = p * y + _G7
+    p = p * y + _G6
+    p = p * y + _G5
+    p = p * y + _G4
+    p = p * y + _G3
+    p = p * y + _G2
+    p = p * y + _G1
+    p = p * y + _G0
+    return h + h * (y * p)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _cost_rows(pa, a0, nrows, pb, b0, mb, kt, kr, beta, cost):
+    """cost[r, j] = c(a_{a0+r}, b_{b0+j}) for r < nrows, j < mb (packed layout, see _pack)."""
+    for r in range(nrows):
+        k = a0 + r
+        ax, ay, az = pa[0, k], pa[1, k], pa[2, k]
+        qx, qy, qz, qw = pa[3, k], pa[4, k], pa[5, k], pa[6, k]
+        wa, ga = pa[7, k], pa[8, k]
+        for j in range(mb):
+            kb = b0 + j
+            dx = ax - pb[0, kb]
+            dy = ay - pb[1, kb]
+            dz = az - pb[2, kb]
+            d_t = math.sqrt(dx * dx + dy * dy + dz * dz)
+            bx, by, bz, bw = pb[3, kb], pb[4, kb], pb[5, kb], pb[6, kb]
+            s = 1.0 if qx * bx + qy * by + qz * bz + qw * bw >= 0.0 else -1.0
+            ex = qx - s * bx
+            ey = qy - s * by
+            ez = qz - s * bz
+            ew = qw - s * bw
+            half_chord = 0.5 * math.sqrt(ex * ex + ey * ey + ez * ez + ew * ew)
+            grip = 1.0 + beta if ga != pb[8, kb] else 1.0
+            cost[r, j] = wa * pb[7, kb] * (d_t * kt + _asin(half_chord) * kr) * grip
+
+
+@njit(cache=True, error_model="numpy")
+def _fill(pa, a0, ma, pb, b0, mb, kt, kr, beta, tool, cost, dmat):
+    """Fill the DP matrix ``dmat[:ma, :mb]`` for one pair; returns D(m_A, m_B)."""
+    # Row 0.
+    _cost_rows(pa, a0, 1, pb, b0, mb, kt, kr, beta, cost)
+    acc = 0.0
+    for j in range(mb):
+        if tool:
+            dmat[0, j] = cost[0, j] + acc
+            acc += dmat[0, j]
+        else:
+            acc += cost[0, j]
+            dmat[0, j] = acc
+    col = dmat[0, 0]  # tool: sum of the first-column cells so far
+    i = 1
+    while i < ma:
+        nr = min(_STRIP, ma - i)
+        _cost_rows(pa, a0 + i, nr, pb, b0, mb, kt, kr, beta, cost)
+        for r in range(nr):  # first column
+            if tool:
+                dmat[i + r, 0] = cost[r, 0] + col
+                col += dmat[i + r, 0]
+            else:
+                dmat[i + r, 0] = dmat[i + r - 1, 0] + cost[r, 0]
+        if nr == _STRIP:
+            l0 = dmat[i, 0]
+            l1 = dmat[i + 1, 0]
+            l2 = dmat[i + 2, 0]
+            l3 = dmat[i + 3, 0]
+            for j in range(1, mb):
+                v0 = cost[0, j] + min(min(dmat[i - 1, j - 1], dmat[i - 1, j]), l0)
+                v1 = cost[1, j] + min(min(l0, v0), l1)
+                v2 = cost[2, j] + min(min(l1, v1), l2)
+                v3 = cost[3, j] + min(min(l2, v2), l3)
+                dmat[i, j] = v0
+                dmat[i + 1, j] = v1
+                dmat[i + 2, j] = v2
+                dmat[i + 3, j] = v3
+                l0, l1, l2, l3 = v0, v1, v2, v3
+        else:
+            for r in range(nr):
+                row = i + r
+                left = dmat[row, 0]
+                for j in range(1, mb):
+                    left = cost[r, j] + min(min(dmat[row - 1, j - 1], dmat[row - 1, j]), left)
+                    dmat[row, j] = left
+        i += nr
+    return dmat[ma - 1, mb - 1]
+
+
+@njit(cache=True, error_model="numpy")
+def _lengths(dmat, ma, mb, lmat):
+    """lmat[i, j] = cells on the shortest of the minimum-cost paths from (0, 0) to (i, j).
+
+    Lexicographic (cost, length) DP over the filled ``dmat``; only needed when the walk back
+    meets predecessors of equal cost (rare outside duplicated waypoints)."""
+    for i in range(ma):
+        for j in range(mb):
+            if i == 0 and j == 0:
+                n = 1
+            elif i == 0:
+                n = lmat[0, j - 1] + 1
+            elif j == 0:
+                n = lmat[i - 1, 0] + 1
+            else:
+                dg = dmat[i - 1, j - 1]
+                up = dmat[i - 1, j]
+                lf = dmat[i, j - 1]
+                best = min(min(dg, up), lf)
+                n = ma + mb
+                if dg == best:
+                    n = lmat[i - 1, j - 1]
+                if up == best and lmat[i - 1, j] < n:
+                    n = lmat[i - 1, j]
+                if lf == best and lmat[i, j - 1] < n:
+                    n = lmat[i, j - 1]
+                n += 1
+            lmat[i, j] = n
+
+
+@njit(cache=True, error_model="numpy")
+def _walk_back(dmat, ma, mb, lmat, path):
+    """Walk the DP's argmin choices back from (ma-1, mb-1); fill ``path`` (end first) when it
+    has rows, and return the number of cells on the path.
+
+    Among predecessors of equal cost the one with the shorter path wins (``_lengths``, run
+    at the first such tie), then diagonal, (i-1, j), (i, j-1)."""
+    i = ma - 1
+    j = mb - 1
+    n = 0
+    store = path.shape[0] > 0
+    have_lengths = False
+    while True:
+        if store:
+            path[n, 0] = i
+            path[n, 1] = j
+        n += 1
+        if i == 0 and j == 0:
+            return n
+        if i == 0:
+            j -= 1
+            continue
+        if j == 0:
+            i -= 1
+            continue
+        dg = dmat[i - 1, j - 1]
+        up = dmat[i - 1, j]
+        lf = dmat[i, j - 1]
+        best = min(min(dg, up), lf)
+        tied = (dg == best) + (up == best) + (lf == best)
+        if tied > 1:
+            if not have_lengths:
+                _lengths(dmat, ma, mb, lmat)
+                have_lengths = True
+            short = ma + mb
+            if dg == best:
+                short = lmat[i - 1, j - 1]
+            if up == best:
+                short = min(short, lmat[i - 1, j])
+            if lf == best:
+                short = min(short, lmat[i, j - 1])
+            if dg == best and lmat[i - 1, j - 1] == short:
+                i -= 1
+                j -= 1
+            elif up == best and lmat[i - 1, j] == short:
+                i -= 1
+            else:
+                j -= 1
+        elif dg == best:
+            i -= 1
+            j -= 1
+        elif up == best:
+            i -= 1
+        else:
+            j -= 1
+
+
+@njit(cache=True, error_model="numpy")
+def _one(pa, a0, ma, pb, b0, mb, kt, kr, beta, tool, cost, dmat, lmat, path):
+    total = _fill(pa, a0, ma, pb, b0, mb, kt, kr, beta, tool, cost, dmat)
+    return total, _walk_back(dmat, ma, mb, lmat, path)
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def _pairwise_sym(p, off, maxm, kt, kr, beta, tool, out):
+    """Upper triangle of the symmetric matrix, mirrored; rows r and n-1-r share one task."""
+    n = off.shape[0] - 1
+    nopath = np.empty((0, 2), dtype=np.int64)
+    for t in prange((n + 1) // 2):
+        cost = np.empty((_STRIP, maxm))
+        dmat = np.empty((maxm, maxm))
+        lmat = np.empty((maxm, maxm), dtype=np.int64)
+        for side in range(2):
+            i = np.int64(t) if side == 0 else n - 1 - np.int64(t)
+            if side == 1 and i == np.int64(t):
+                break
+            out[i, i] = 0.0
+            a0 = off[i]
+            ma = off[i + 1] - a0
+            for j in range(i + 1, n):
+                b0 = off[j]
+                mb = off[j + 1] - b0
+                total, length = _one(
+                    p, a0, ma, p, b0, mb, kt, kr, beta, tool, cost, dmat, lmat, nopath
+                )
+                out[i, j] = total / length
+                out[j, i] = out[i, j]
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def _pairwise_rect(pa, offa, pb, offb, maxa, maxb, kt, kr, beta, tool, out):
+    na = offa.shape[0] - 1
+    nb = offb.shape[0] - 1
+    nopath = np.empty((0, 2), dtype=np.int64)
+    for i in prange(na):
+        cost = np.empty((_STRIP, maxb))
+        dmat = np.empty((maxa, maxb))
+        lmat = np.empty((maxa, maxb), dtype=np.int64)
+        a0 = offa[i]
+        ma = offa[i + 1] - a0
+        for j in range(nb):
+            b0 = offb[j]
+            mb = offb[j + 1] - b0
+            total, length = _one(
+                pa, a0, ma, pb, b0, mb, kt, kr, beta, tool, cost, dmat, lmat, nopath
+            )
+            out[i, j] = total / length
+
+
+def _pack(trajs: Sequence[Any], gamma: float, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Validate and pack trajectories column-wise: rows tx, ty, tz, qx, qy, qz, qw (unit),
+    w = exp(-gamma ||t||), g; shape (9, total waypoints). Offsets (n + 1,) int64."""
+    arrays = [validate(t, name=f"{name}[{i}]") for i, t in enumerate(trajs)]
+    if not arrays:
+        raise ValueError(f"{name}: no trajectories")
+    flat = np.concatenate(arrays)
+    packed = np.empty((9, len(flat)))
+    packed[0:7] = flat[:, 1:8].T
+    packed[7] = np.exp(-gamma * np.linalg.norm(flat[:, 1:4], axis=1))
+    packed[8] = flat[:, 0]
+    off = np.zeros(len(arrays) + 1, dtype=np.int64)
+    np.cumsum([len(a) for a in arrays], out=off[1:])
+    return packed, off
+
+
+def _scales(params: DTWParams) -> tuple[float, float, float, bool]:
+    # d_R (deg) / alpha_R = 4 asin(half chord) * (180 / pi) / alpha_R
+    kr = 4.0 * (180.0 / math.pi) / params.alpha_r_deg
+    return 1.0 / params.alpha_t, kr, float(params.beta), params.first_row == "tool"
+
+
+def local_cost_matrix(a: Any, b: Any, *, params: DTWParams = DEFAULT_PARAMS) -> np.ndarray:
+    """The local costs ``c(a_i, b_j)``, shape ``(m_A, m_B)`` float64 (same kernel as DTW-MT)."""
+    pa, oa = _pack([a], params.gamma, "a")
+    pb, ob = _pack([b], params.gamma, "b")
+    kt, kr, beta, _ = _scales(params)
+    cost = np.empty((int(oa[1]), int(ob[1])))
+    _cost_rows(pa, 0, int(oa[1]), pb, 0, int(ob[1]), kt, kr, beta, cost)
+    return cost
+
+
+def dtw_mt(
+    a: Any, b: Any, *, params: DTWParams = DEFAULT_PARAMS, return_path: bool = False
+) -> float | tuple[float, np.ndarray]:
+    """DTW-MT between two trajectories ``(m_A, 8)`` and ``(m_B, 8)``; lengths may differ.
+
+    Returns the distance (dimensionless; 1 is about 7.5 mm or 3.75 degrees of error at the
+    part origin), and with ``return_path`` also the warping path ``(k, 2)`` int64 of index
+    pairs from (0, 0) to (m_A - 1, m_B - 1). ValueError on malformed input.
+    """
+    pa, oa = _pack([a], params.gamma, "a")
+    pb, ob = _pack([b], params.gamma, "b")
+    ma, mb = int(oa[1]), int(ob[1])
+    kt, kr, beta, tool = _scales(params)
+    cost = np.empty((_STRIP, mb))
+    dmat = np.empty((ma, mb))
+    lmat = np.empty((ma, mb), dtype=np.int64)
+    path = np.empty((ma + mb - 1, 2), dtype=np.int64)
+    total, length = _one(pa, 0, ma, pb, 0, mb, kt, kr, beta, tool, cost, dmat, lmat, path)
+    value = float(total / length)
+    if return_path:
+        return value, path[:length][::-1].copy()
+    return value
+
+
+def pairwise(
+    A: Sequence[Any],
+    B: Sequence[Any] | None = None,
+    *,
+    params: DTWParams = DEFAULT_PARAMS,
+    dtype: Any = np.float64,
+    threads: int | None = None,
+) -> np.ndarray:
+    """All DTW-MT values between the trajectories of ``A`` and of ``B``: ``(len A, len B)``.
+
+    With ``B`` None, the symmetric ``(len A, len A)`` matrix with a zero diagonal, each
+    unordered pair computed once. ``dtype`` float64 (default) or float32 for the output;
+    ``threads`` caps numba's worker threads for this call (default: all). Entry (i, j) equals
+    ``dtw_mt(A[i], B[j])`` exactly.
+    """
+    out_dtype = np.dtype(dtype)
+    if out_dtype not in (np.float32, np.float64):
+        raise ValueError(f"pairwise: dtype must be float32 or float64, got {out_dtype}")
+    kt, kr, beta, tool = _scales(params)
+    pa, offa = _pack(A, params.gamma, "A")
+    maxa = int(np.diff(offa).max())
+    previous = numba.get_num_threads()
+    if threads is not None:
+        if not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
+            raise ValueError(f"pairwise: threads must be in 1..{numba.config.NUMBA_NUM_THREADS}")
+        numba.set_num_threads(threads)
+    try:
+        if B is None:
+            out = np.empty((len(offa) - 1,) * 2, dtype=out_dtype)
+            _pairwise_sym(pa, offa, maxa, kt, kr, beta, tool, out)
+        else:
+            pb, offb = _pack(B, params.gamma, "B")
+            maxb = int(np.diff(offb).max())
+            out = np.empty((len(offa) - 1, len(offb) - 1), dtype=out_dtype)
+            _pairwise_rect(pa, offa, pb, offb, maxa, maxb, kt, kr, beta, tool, out)
+    finally:
+        numba.set_num_threads(previous)
+    return out
