@@ -44,13 +44,14 @@ export function angleAbout(art: Articulation, p0: readonly number[], p1: readonl
 
 /**
  * Joint value at each sample. `points` are the tool positions (world) of the samples, `states`
- * their gripper states, `grasps(p)` says whether a closing gripper at p holds the part.
+ * their gripper states, `grasps(p, v)` says whether a gripper closing at p holds the part while
+ * the joint is at v.
  */
 export function jointTrack(
   art: Articulation,
   points: readonly (readonly number[])[],
   states: readonly number[],
-  grasps: (p: readonly number[]) => boolean,
+  grasps: (p: readonly number[], value: number) => boolean,
 ): number[] {
   const out: number[] = [];
   let value = clamp(0, art.limits[0], art.limits[1]);
@@ -61,7 +62,7 @@ export function jointTrack(
       grasp = null;
     } else if (grasp === null) {
       // Closing now: it holds the part only if the fingertips are on it (at its current pose).
-      grasp = grasps(points[k]) ? { p: points[k], value } : { p: points[k], value: Number.NaN };
+      grasp = grasps(points[k], value) ? { p: points[k], value } : { p: points[k], value: Number.NaN };
     } else if (!Number.isNaN(grasp.value) && art.type !== "fixed") {
       const n = norm3(art.axis);
       const delta =

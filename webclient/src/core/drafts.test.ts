@@ -92,3 +92,24 @@ describe("autosave", () => {
     expect(states.at(-1)).toMatch(/^error:422/);
   });
 });
+
+describe("autosave conflict (409 from another tab)", () => {
+  it("adopts the server's newer draft and reports it", async () => {
+    const store = new DraftStore(new MemoryStore());
+    const seen: number[] = [];
+    const a = new Autosaver({
+      store,
+      save: async () => {
+        throw Object.assign(new Error("newer draft"), { status: 409, body: { current: { waypoints: wp(0.7), rev: 9, saved_at: "x" } } });
+      },
+      onConflict: (_a, _i, cur) => seen.push(cur.rev),
+      setTimer: () => 0,
+      clearTimer: () => undefined,
+    });
+    a.change(1, 2, wp(0.1));
+    await a.flush();
+    expect(seen).toEqual([9]);
+    expect(store.readLocal(1, 2)).toMatchObject({ rev: 9, synced: true });
+    expect(store.readLocal(1, 2)?.waypoints[0].t[0]).toBe(0.7);
+  });
+});

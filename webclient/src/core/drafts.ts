@@ -104,6 +104,13 @@ export class DraftStore {
   }
 }
 
+/** The stored draft in a 409 answer (`{current: {...}}`), if that is what `e` is. */
+export function conflictDraft(e: unknown): ServerDraft | null {
+  const err = e as { status?: number; body?: { current?: ServerDraft } } | null;
+  if (err && err.status === 409 && err.body?.current && Array.isArray(err.body.current.waypoints)) return err.body.current;
+  return null;
+}
+
 export type SaveState = "saved" | "pending" | "saving" | "error";
 
 export interface AutosaverOptions {
@@ -111,6 +118,8 @@ export interface AutosaverOptions {
   save: (assignment: string | number, instruction: string | number, body: { waypoints: NamedWaypoint[]; rev: number }) => Promise<{ rev: number }>;
   delayMs?: number;
   onState?: (state: SaveState, message?: string) => void;
+  /** The server holds a newer draft (409 from another tab): it was adopted locally; reload it. */
+  onConflict?: (assignment: string | number, instruction: string | number, current: ServerDraft) => void;
   setTimer?: (fn: () => void, ms: number) => unknown;
   clearTimer?: (handle: unknown) => void;
   now?: () => number;
@@ -167,7 +176,14 @@ export class Autosaver {
         }
         this.o.onState?.(this.pending ? "pending" : "saved");
       } catch (e) {
-        this.o.onState?.("error", e instanceof Error ? e.message : String(e));
+        const current = conflictDraft(e);
+        if (current) {
+          this.o.store.writeLocal(p.a, p.i, { waypoints: current.waypoints, rev: current.rev, savedAt: (this.o.now ?? Date.now)(), synced: true });
+          this.o.onConflict?.(p.a, p.i, current);
+          this.o.onState?.("saved");
+        } else {
+          this.o.onState?.("error", e instanceof Error ? e.message : String(e));
+        }
       }
     })();
     try {

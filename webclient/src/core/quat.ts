@@ -69,10 +69,14 @@ export function qaxisAngle(axis: readonly number[], angle: number): Quat {
   return [axis[0] * s, axis[1] * s, axis[2] * s, Math.cos(angle / 2)];
 }
 
+/** Below this angle (rad) between the inputs slerp falls back to normalised lerp (as ml/quaternion.py). */
+export const SLERP_LERP_BELOW = 1e-6;
+
 /**
  * Shortest-arc spherical interpolation between unit quaternions a (s=0) and b (s=1): b is
- * flipped to -b when a.b < 0, and nearly identical inputs fall back to a normalised lerp, where
- * slerp's sin(theta) denominator loses precision.
+ * flipped to -b when a.b < 0 (the result stays on a's hemisphere), and nearly identical inputs
+ * fall back to a normalised lerp, where slerp's sin(theta) denominator loses precision. The same
+ * arithmetic, step for step, as `ml.quaternion.slerp`.
  */
 export function slerp(a: readonly number[], b: readonly number[], s: number): Quat {
   let d = qdot(a, b);
@@ -81,22 +85,16 @@ export function slerp(a: readonly number[], b: readonly number[], s: number): Qu
     d = -d;
     bb = [-b[0], -b[1], -b[2], -b[3]];
   }
-  if (d > 1 - 1e-10) {
-    return qnormalize([
-      a[0] + (bb[0] - a[0]) * s,
-      a[1] + (bb[1] - a[1]) * s,
-      a[2] + (bb[2] - a[2]) * s,
-      a[3] + (bb[3] - a[3]) * s,
-    ]);
+  const theta = Math.acos(Math.min(d, 1));
+  let wa: number;
+  let wb: number;
+  if (theta < SLERP_LERP_BELOW) {
+    wa = 1 - s;
+    wb = s;
+  } else {
+    const sinT = Math.sin(theta);
+    wa = Math.sin((1 - s) * theta) / sinT;
+    wb = Math.sin(s * theta) / sinT;
   }
-  const theta = Math.acos(Math.min(1, d));
-  const sinT = Math.sin(theta);
-  const wa = Math.sin((1 - s) * theta) / sinT;
-  const wb = Math.sin(s * theta) / sinT;
-  return qnormalize([
-    wa * a[0] + wb * bb[0],
-    wa * a[1] + wb * bb[1],
-    wa * a[2] + wb * bb[2],
-    wa * a[3] + wb * bb[3],
-  ]);
+  return qnormalize([wa * a[0] + wb * bb[0], wa * a[1] + wb * bb[1], wa * a[2] + wb * bb[2], wa * a[3] + wb * bb[3]]);
 }

@@ -91,13 +91,15 @@ export function distanceToPath(p: readonly number[], path: readonly Row[]): numb
 
 /**
  * The tutorial's two checks: some waypoint lies at least 1 cm off the seed's path (it was moved,
- * not just added on the path), and the gripper's open/close sequence differs from the seed's.
+ * not just added on the path), and the gripper's open/close sequence differs from the seed's
+ * (run-length compressed, or per waypoint when the counts are equal): app/services/tutorial.py.
  * The server repeats them (POST .../session/tutorial) and has the last word.
  */
 export function tutorialCheck(seed: readonly Row[], edited: readonly Row[]): TutorialCheck {
   const moved = edited.some((w) => distanceToPath(w.slice(1, 4), seed) >= TUTORIAL_MOVE - 1e-12);
   const a = gripperSequence(seed);
   const b = gripperSequence(edited);
-  const toggled = a.length !== b.length || a.some((g, i) => g !== b[i]);
+  const perWaypoint = seed.length === edited.length && seed.some((w, i) => w[0] !== edited[i][0]);
+  const toggled = a.length !== b.length || a.some((g, i) => g !== b[i]) || perWaypoint;
   return { moved, toggled, ok: moved && toggled };
 }

@@ -9,7 +9,7 @@
  * two implementations equal.
  */
 
-import { lerp3, norm3, qangle, qnormalize, slerp, sub3 } from "./quat";
+import { norm3, qangle, qnormalize, slerp, sub3 } from "./quat";
 
 export const OPEN = 0;
 export const CLOSED = 1;
@@ -59,12 +59,13 @@ export function toNamed(rows: readonly Row[]): NamedWaypoint[] {
 
 /**
  * Pose between rows a (s=0) and b (s=1): lerp of the position, shortest-arc slerp of the
- * orientation; the gripper state is a's (interpolated samples belong to the segment they leave).
+ * orientation (on a's hemisphere); the gripper state is a's for s < 1 and b's at s = 1, as in
+ * `ml.trajectory.interpolate`.
  */
 export function interpolate(a: readonly number[], b: readonly number[], s: number): Row {
-  const t = lerp3(a.slice(1, 4), b.slice(1, 4), s);
+  const t = [(1 - s) * a[1] + s * b[1], (1 - s) * a[2] + s * b[2], (1 - s) * a[3] + s * b[3]];
   const q = slerp(a.slice(4, 8), b.slice(4, 8), s);
-  return [a[0], ...t, ...q];
+  return [s < 1 ? a[0] : b[0], ...t, ...q];
 }
 
 /**
