@@ -19,7 +19,8 @@ backend (ids ``[sqlite]`` / ``[postgresql]``) and gets an empty database migrate
 Use ``sqlite_db`` for a test that needs a database but has nothing backend-specific to prove.
 
 ``db`` is a :class:`TestDatabase`: ``.backend``, ``.url``, ``.engine``, ``.sessionmaker``,
-``.session()`` (a context manager committing at the end), ``.settings(**overrides)`` (a
+``.session()`` (a context manager committing at the end), ``.reset()`` (empty it again),
+``.settings(**overrides)`` (a
 :class:`app.core.settings.Settings` for this database, data in ``tmp_path/data``),
 ``.count(Model)`` and ``.table_rows()``.
 
@@ -88,6 +89,11 @@ class TestDatabase:
     engine: Engine
     sessionmaker: sessionmaker[Session]
     tmp_path: Path
+    _reset: Callable[[], None]
+
+    def reset(self) -> None:
+        """Empty the database again (a fresh copy of the migrated template / a cleaned schema)."""
+        self._reset()
 
     @contextmanager
     def session(self) -> Iterator[Session]:
@@ -137,10 +143,17 @@ def _sqlite_template(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def _sqlite_db(template: Path, tmp_path: Path) -> TestDatabase:
     path = tmp_path / "test.sqlite3"
-    shutil.copyfile(template, path)
     url = f"sqlite:///{path}"
     engine = make_engine(url)
-    return TestDatabase("sqlite", url, engine, make_sessionmaker(engine), tmp_path)
+
+    def reset() -> None:
+        engine.dispose()
+        for suffix in ("-wal", "-shm"):
+            Path(f"{path}{suffix}").unlink(missing_ok=True)
+        shutil.copyfile(template, path)
+
+    reset()
+    return TestDatabase("sqlite", url, engine, make_sessionmaker(engine), tmp_path, reset)
 
 
 # --------------------------------------------------------------------------------------------
@@ -202,9 +215,13 @@ def _pg_cleanup_sql(engine: Engine, url: str) -> str:
 
 def _pg_db(url: str, tmp_path: Path) -> TestDatabase:
     engine = make_engine(url)
-    with engine.begin() as conn:
-        conn.exec_driver_sql(_pg_cleanup_sql(engine, url))
-    return TestDatabase("postgresql", url, engine, make_sessionmaker(engine), tmp_path)
+
+    def reset() -> None:
+        with engine.begin() as conn:
+            conn.exec_driver_sql(_pg_cleanup_sql(engine, url))
+
+    reset()
+    return TestDatabase("postgresql", url, engine, make_sessionmaker(engine), tmp_path, reset)
 
 
 @pytest.fixture(params=BACKENDS)
