@@ -52,7 +52,7 @@ class ExportFormat(StrEnum):
 
 
 def _fail(message: str) -> NoReturn:
-    err.print(message, markup=False, highlight=False)
+    typer.echo(message, err=True)  # plain text, never wrapped: FILE:LINE stays greppable
     raise typer.Exit(EXIT_BAD_INPUT)
 
 
