@@ -432,14 +432,19 @@ def pairwise(
             raise ValueError(f"pairwise: threads must be in 1..{numba.config.NUMBA_NUM_THREADS}")
         numba.set_num_threads(threads)
     try:
-        if B is None:
-            out = np.empty((len(offa) - 1,) * 2, dtype=out_dtype)
-            _pairwise_sym(pa, offa, maxa, kt, kr, beta, tool, out)
-        else:
-            pb, offb = _pack(B, params.gamma, "B")
-            maxb = int(np.diff(offb).max())
-            out = np.empty((len(offa) - 1, len(offb) - 1), dtype=out_dtype)
-            _pairwise_rect(pa, offa, pb, offb, maxa, maxb, kt, kr, beta, tool, out)
+        # Dynamic scheduling in chunks of rows (about 16 per thread) keeps both cores busy
+        # when the machine is shared, where a static half-and-half split would wait.
+        tasks = (len(offa) // 2) if B is None else len(offa) - 1
+        chunk = max(1, tasks // (16 * numba.get_num_threads()))
+        with numba.parallel_chunksize(chunk):
+            if B is None:
+                out = np.empty((len(offa) - 1,) * 2, dtype=out_dtype)
+                _pairwise_sym(pa, offa, maxa, kt, kr, beta, tool, out)
+            else:
+                pb, offb = _pack(B, params.gamma, "B")
+                maxb = int(np.diff(offb).max())
+                out = np.empty((len(offa) - 1, len(offb) - 1), dtype=out_dtype)
+                _pairwise_rect(pa, offa, pb, offb, maxa, maxb, kt, kr, beta, tool, out)
     finally:
         numba.set_num_threads(previous)
     return out
