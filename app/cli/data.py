@@ -36,7 +36,6 @@ from app.services.dataset_io import ImportSummary, export_dataset, import_all_or
 from ml.dataset import Dataset, DatasetError
 
 err = Console(stderr=True)
-out = Console()
 
 EXIT_BAD_INPUT = 2
 
@@ -107,11 +106,10 @@ def _import(settings: Settings, ds: Dataset, root: Path | None) -> ImportSummary
 
 
 def _print_summary(summary: ImportSummary, seconds: float) -> None:
-    out.print(
+    typer.echo(
         f"imported {summary.objects} objects, {summary.parts} parts, {summary.manuals} manuals, "
         f"{summary.instructions} instructions, {summary.demonstrations} demonstrations "
-        f"({summary.workers} new workers, {summary.blobs_created} new blobs) in {seconds:.1f} s",
-        highlight=False,
+        f"({summary.workers} new workers, {summary.blobs_created} new blobs) in {seconds:.1f} s"
     )
 
 
@@ -133,7 +131,7 @@ def db_upgrade(
     upgrade(settings.database_url, revision)
     engine = make_engine(settings.database_url)
     try:
-        out.print(f"database at revision {current_revision(engine)}", highlight=False)
+        typer.echo(f"database at revision {current_revision(engine)}")
     finally:
         engine.dispose()
 
@@ -143,7 +141,7 @@ def db_current() -> None:
     """Print the Alembic revision the database is at ("none" before the first upgrade)."""
     engine = make_engine(_settings().database_url)
     try:
-        out.print(current_revision(engine) or "none", highlight=False)
+        typer.echo(current_revision(engine) or "none")
     finally:
         engine.dispose()
 
@@ -188,7 +186,7 @@ def demo(
     if if_empty:
         count = _object_count(settings)
         if count:
-            out.print(f"database already has {count} objects; nothing to do", highlight=False)
+            typer.echo(f"database already has {count} objects; nothing to do")
             return
     from ml.synthetic import generate
 
@@ -196,7 +194,7 @@ def demo(
     with err.status(f"generating {objects} synthetic objects (seed {seed})"):
         ds = generate(objects, seed=seed)
     generated = time.perf_counter() - start
-    err.print(f"generated in {generated:.1f} s", highlight=False)
+    typer.echo(f"generated {len(ds.objects)} objects in {generated:.1f} s", err=True)
     summary = _import(settings, ds, None)
     _print_summary(summary, time.perf_counter() - start)
 
@@ -264,9 +262,8 @@ def export(
         write_dataset(ds, directory, overwrite=overwrite)
     except DatasetError as exc:
         _fail(f"{exc}")
-    out.print(
+    typer.echo(
         f"exported {len(ds.objects)} objects, {len(ds.parts)} parts, "
         f"{len(ds.instructions)} instructions, {len(ds.demonstrations)} demonstrations "
-        f"to {os.fspath(directory)} in {time.perf_counter() - start:.1f} s",
-        highlight=False,
+        f"to {os.fspath(directory)} in {time.perf_counter() - start:.1f} s"
     )
