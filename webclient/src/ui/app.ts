@@ -363,7 +363,11 @@ export class App {
     const s = await this.api.seed(this.task!.id, instructionId);
     const src = s.source;
     this.seedSource =
-      src.kind === "model" ? "Starting trajectory: suggested by the robot's model" : `Starting trajectory: from ${src.object_name ? `“${src.object_name}”` : "another object"}`;
+      src.kind === "model"
+        ? "Starting trajectory: suggested by the robot's model"
+        : src.kind === "transfer"
+          ? `Starting trajectory: from ${src.object_name ? `“${src.object_name}”` : "another object"}`
+          : "Starting trajectory: a generic approach (no similar demonstration yet)";
     this.seedCache.set(key, s.waypoints);
     return s.waypoints;
   }
@@ -433,7 +437,7 @@ export class App {
     }
     this.viewer.trail.markerObjects.forEach((o) => o.scale.setScalar(o.userData.waypoint === this.editor.selected ? 1.6 : 1));
     this.els.gripper.dataset.state = String(s.row[0]);
-    this.els.gripper.textContent = s.row[0] === 0 ? "✋ Close gripper" : "🖐 Open gripper";
+    this.els.gripper.textContent = s.row[0] === 0 ? "Close gripper" : "Open gripper";
   }
 
   private refreshButtons(): void {

@@ -65,6 +65,11 @@ export function installHooks(app: App): void {
     get framesDrawn(): number {
       return app.viewer.frames;
     },
+    /** Client (page) x, y of the live gripper's tool point: where a click toggles it. */
+    gripperOnScreen: (): { x: number; y: number } => {
+      const g = app.viewer.gripper.group.position;
+      return app.viewer.toClient([g.x, g.y, g.z]);
+    },
     select: (i: number): void => app.selectWaypoint(i),
     /** Move the selected waypoint by [dx, dy, dz] metres (part frame, or "world"). */
     moveSelected: (delta: [number, number, number], frame: "part" | "world" = "part"): boolean => app.moveSelected(delta, frame),

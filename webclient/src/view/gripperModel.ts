@@ -84,6 +84,15 @@ export class GripperModel {
       this.group.add(f);
       this.pickables.push(f, pad);
     }
+    // An unrendered hull from the wrist to the fingertips, so that a click between the fingers
+    // (on the tool point itself) also hits the gripper.
+    const hull = new THREE.Mesh(
+      new THREE.BoxGeometry(FINGER_LEN + PALM_LEN, OPEN_GAP + 2 * FINGER_T, PALM_H),
+      new THREE.MeshBasicMaterial({ visible: false }),
+    );
+    hull.position.set(-(FINGER_LEN + PALM_LEN) / 2, 0, 0);
+    this.group.add(hull);
+    this.pickables.push(hull);
     this.group.name = "gripper";
     this.setState(OPEN);
   }

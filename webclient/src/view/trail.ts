@@ -27,7 +27,7 @@ export class Trail {
 
   constructor() {
     const g = gripperGeometry();
-    const mat = new THREE.MeshBasicMaterial({ color: 0xb8c7ff, transparent: true, opacity: 0.1, depthWrite: false });
+    const mat = new THREE.MeshBasicMaterial({ color: 0xb8c7ff, transparent: true, opacity: 0.07, depthWrite: false });
     // wrist+palm, finger left, finger right
     this.ghosts = [g.palm, g.wrist, g.finger, g.finger].map((geo) => {
       const m = new THREE.InstancedMesh(geo, mat, MAX_GHOSTS);

@@ -166,7 +166,7 @@ export class Viewer {
     const grid = this.scene.getObjectByName("grid");
     const box = (geo.computeBoundingBox(), geo.boundingBox!);
     if (grid) grid.position.set(center.x, center.y, box.min.z);
-    this.home = { target: center.clone(), position: center.clone().add(new THREE.Vector3(-1.6 * r, -2.4 * r, 1.4 * r)) };
+    this.home = { target: center.clone(), position: center.clone().add(new THREE.Vector3(-1.2 * r, -1.9 * r, 1.1 * r)) };
     this.resetView();
   }
 
@@ -284,6 +284,13 @@ export class Viewer {
   setTrail(samples: readonly TrailSample[], selected: number | null): void {
     this.trail.update(samples, selected);
     this.requestRender();
+  }
+
+  /** Page (client) coordinates of a world point, for tests that click or drag on the canvas. */
+  toClient(p: readonly number[]): { x: number; y: number } {
+    const v = new THREE.Vector3(p[0], p[1], p[2]).project(this.camera);
+    const r = this.renderer.domElement.getBoundingClientRect();
+    return { x: r.left + ((v.x + 1) / 2) * r.width, y: r.top + ((1 - v.y) / 2) * r.height };
   }
 
   get isDragging(): boolean {
