@@ -147,7 +147,7 @@ def post_tutorial(
     body: TutorialBody, row: CurrentDep, db: SessionDep, settings: SettingsDep, cfg: CfgDep
 ) -> dict[str, Any]:
     """Pass when a waypoint moved >= 1 cm from the seed's path and the gripper was toggled."""
-    if row.stage in ("assignments", "complete") and not row.preview:
+    if not flow.tutorial_pending(row):
         return _session_doc(db, row, settings, cfg)
     ins = flow.instruction_in(flow.tutorial_manual(db, cfg), body.instruction_id)
     issued = seeds.issued_seed(db, row, slot=f"tutorial:i{ins.id}", instruction=ins)

@@ -297,6 +297,14 @@ def advance_walkthrough(db: Session, row: CrowdSession) -> CrowdSession:
     return row
 
 
+def tutorial_pending(row: CrowdSession) -> bool:
+    """True when the tutorial is the current stage; False once passed; errors before it."""
+    _require_writable(row)
+    if row.stage == "walkthrough":
+        raise Conflict("watch the walkthrough before the tutorial")
+    return row.stage == "tutorial"
+
+
 def pass_tutorial(db: Session, row: CrowdSession, result: dict[str, Any]) -> CrowdSession:
     """Tutorial passed (checked by the caller): move to the assignments (idempotent)."""
     _require_writable(row)
