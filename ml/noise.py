@@ -1,0 +1,156 @@
+"""Crowd label-noise handling (paper Section "Label Noise").
+
+For every task i (a part and an instruction) with crowd demonstrations T_i:
+
+* the best candidate tau*_i is the demonstration with the smallest mean DTW-MT to the task's
+  demonstrations (``argmin_tau 1/n_i sum_j DTW-MT(tau, tau_ij)``; the paper assumes at least
+  half of the crowd tried to do the task right);
+* over the whole pool, T_i,S = {tau : DTW-MT(tau*_i, tau) < t_S} (similar: positives, also
+  from other tasks, which is the paper's data augmentation) and
+  T_i,D = {tau : DTW-MT(tau*_i, tau) > t_D} (dissimilar: negatives).
+
+Edge cases (documented choices where the paper is silent):
+
+* a task with a single demonstration: that demonstration is tau*, trusted as it is (there is
+  no one to compare it with); its similar/dissimilar sets are built the same way;
+* a task with no demonstration: ``star = -1``, its ``dist`` row is +inf and both sets are
+  empty;
+* ties in the mean distance: the lowest demonstration index wins.
+
+DTW-MT is applied to the arrays as given: pass smoothed trajectories (``ml.trajectory.smooth``)
+to follow the paper. Memory: per-task matrices of size n_i x n_i, then the
+``(n_tasks, n_demos)`` float32 distances, computed in blocks of ``block`` tasks; nothing of
+size n_demos x n_demos is ever built, so 10,000+ demonstrations are fine.
+
+Default thresholds (see :class:`NoiseConfig`) are on DTW-MT's own scale: one unit is 7.5 mm or
+3.75 degrees of error at the part origin, and the paper's experts judged a transfer with
+DTW-MT < 10 as likely to succeed (Section "Results and Discussions").
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ml.dtw import DEFAULT_PARAMS, DTWParams, pairwise
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """Thresholds (DTW-MT units) and DTW parameters for :func:`handle_noise`.
+
+    t_s = 5: half the paper's success threshold, so a "similar" demonstration is one an expert
+    would clearly accept; t_d = 15: 1.5 times it, so a "dissimilar" one clearly fails. The gap
+    leaves ambiguous demonstrations out of both sets rather than mislabel them. See
+    docs/dtw-mt.md for how these sit on the synthetic data's distance distribution.
+    block: tasks per pairwise call (memory of one block: block x n_demos float32).
+    """
+
+    t_s: float = 5.0
+    t_d: float = 15.0
+    params: DTWParams = DEFAULT_PARAMS
+    block: int = 1024
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.t_s) and math.isfinite(self.t_d) and self.t_s > 0):
+            raise ValueError(f"NoiseConfig: thresholds must be finite and t_s > 0, got {self}")
+        if self.t_d < self.t_s:
+            raise ValueError(f"NoiseConfig: t_d ({self.t_d}) must be >= t_s ({self.t_s})")
+        if self.block < 1:
+            raise ValueError(f"NoiseConfig: block must be >= 1, got {self.block}")
+
+
+DEFAULT_CONFIG = NoiseConfig()
+
+
+@dataclass
+class NoiseSets:
+    """Result of :func:`handle_noise`.
+
+    star: ``(n_tasks,)`` int64, index of tau*_i in the demonstration list, -1 if none.
+    dist: ``(n_tasks, n_demos)`` float32, DTW-MT(tau*_i, tau_j); +inf rows for tasks with no
+    demonstration. mean: ``(n_demos,)`` float64, each demonstration's mean DTW-MT to its own
+    task's demonstrations (0 for a task's only demonstration), useful as a quality score.
+    """
+
+    star: np.ndarray
+    dist: np.ndarray
+    mean: np.ndarray
+    config: NoiseConfig
+
+    def similar(self, task: int) -> np.ndarray:
+        """Indices of T_task,S: demonstrations with DTW-MT(tau*, tau) < t_S (tau* included)."""
+        if self.star[task] < 0:
+            return np.empty(0, dtype=np.int64)
+        return np.flatnonzero(self.dist[task] < self.config.t_s)
+
+    def dissimilar(self, task: int) -> np.ndarray:
+        """Indices of T_task,D: demonstrations with DTW-MT(tau*, tau) > t_D."""
+        if self.star[task] < 0:
+            return np.empty(0, dtype=np.int64)
+        return np.flatnonzero(self.dist[task] > self.config.t_d)
+
+
+def best_candidate(
+    trajs: Sequence[Any], *, params: DTWParams = DEFAULT_PARAMS
+) -> tuple[int, np.ndarray]:
+    """tau* of one task: (index into ``trajs``, mean DTW-MT of each to all, self included)."""
+    if len(trajs) == 1:
+        return 0, np.zeros(1)
+    mean = pairwise(trajs, params=params).mean(axis=1)
+    return int(np.argmin(mean)), mean
+
+
+def handle_noise(
+    trajs: Sequence[Any],
+    demo_task: Any,
+    n_tasks: int,
+    config: NoiseConfig = DEFAULT_CONFIG,
+) -> NoiseSets:
+    """Label-noise handling over a pool of demonstrations.
+
+    trajs: the demonstrations, each ``(m_j, 8)`` (smoothed by the caller); demo_task:
+    ``(n_demos,)`` integer task index of each demonstration in ``[0, n_tasks)``.
+    ValueError on mismatched lengths, bad task indices or malformed trajectories.
+    """
+    tasks = np.asarray(demo_task)
+    if tasks.ndim != 1 or len(tasks) != len(trajs):
+        raise ValueError(
+            f"handle_noise: demo_task must have shape ({len(trajs)},), got {tasks.shape}"
+        )
+    if len(trajs) == 0:
+        raise ValueError("handle_noise: no demonstrations")
+    if n_tasks < 1:
+        raise ValueError(f"handle_noise: n_tasks must be >= 1, got {n_tasks}")
+    if not np.issubdtype(tasks.dtype, np.integer) and (
+        not np.all(np.isfinite(tasks)) or np.any(tasks != np.round(tasks))
+    ):
+        raise ValueError("handle_noise: demo_task must hold integers")
+    tasks = tasks.astype(np.int64)
+    if tasks.min() < 0 or tasks.max() >= n_tasks:
+        raise ValueError(f"handle_noise: demo_task values must lie in [0, {n_tasks})")
+
+    order = np.argsort(tasks, kind="stable")
+    bounds = np.searchsorted(tasks[order], np.arange(n_tasks + 1))
+    star = np.full(n_tasks, -1, dtype=np.int64)
+    mean = np.zeros(len(trajs))
+    for i in range(n_tasks):
+        members = order[bounds[i] : bounds[i + 1]]
+        if len(members) == 0:
+            continue
+        k, m = best_candidate([trajs[j] for j in members], params=config.params)
+        star[i] = members[k]
+        mean[members] = m
+
+    dist = np.full((n_tasks, len(trajs)), np.inf, dtype=np.float32)
+    have = np.flatnonzero(star >= 0)
+    for start in range(0, len(have), config.block):
+        rows = have[start : start + config.block]
+        dist[rows] = pairwise(
+            [trajs[star[i]] for i in rows], trajs, params=config.params, dtype=np.float32
+        )
+    return NoiseSets(star=star, dist=dist, mean=mean, config=config)
