@@ -16,7 +16,15 @@ from alembic.script import ScriptDirectory
 from sqlalchemy import Engine
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
-MIGRATIONS_DIR = REPO_ROOT / "migrations"
+
+
+def _migrations_dir() -> Path:
+    """``migrations/`` beside the packages (checkout, editable install), else ./migrations."""
+    beside = REPO_ROOT / "migrations"
+    return beside if (beside / "env.py").is_file() else Path.cwd() / "migrations"
+
+
+MIGRATIONS_DIR = _migrations_dir()
 
 
 def alembic_config(database_url: str) -> Config:
