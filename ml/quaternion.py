@@ -60,7 +60,8 @@ def slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
     """
     a = np.asarray(q0, dtype=np.float64)
     b = np.asarray(q1, dtype=np.float64)
-    dot = float(a @ b)
+    # Summed left to right, as the browser does, so that the sign test agrees exactly.
+    dot = float(a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3])
     if dot < 0.0:
         b = -b
         dot = -dot
