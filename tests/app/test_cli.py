@@ -409,3 +409,48 @@ def test_demo_imports_a_synthetic_dataset_once(run: Callable[..., Any], db: Test
     again = run("demo", "--objects", "2", "--seed", "3", "--if-empty")
     assert again.exit_code == 0 and "nothing to do" in again.stdout
     assert db.count(Object) == 2
+
+
+# --------------------------------------------------------------------------------------------
+# serve
+
+
+def test_serve_migrates_a_fresh_database_and_answers(tmp_path: Path) -> None:
+    """The real command in its own process: start-up runs `upgrade head`, then /healthz is ok."""
+    import socket
+    import time
+
+    import httpx
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    env = {
+        **os.environ,
+        "ROBOBARISTA_DATABASE_URL": f"sqlite:///{tmp_path}/fresh/db.sqlite3",
+        "ROBOBARISTA_DATA_DIR": str(tmp_path / "data"),
+        "ROBOBARISTA_LOG_LEVEL": "warning",
+    }
+    proc = subprocess.Popen(
+        [str(ROBOBARISTA), "serve", "--port", str(port)],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            assert proc.poll() is None, proc.communicate()[0]
+            try:
+                response = httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=2)
+                break
+            except httpx.TransportError:
+                assert time.monotonic() < deadline, "serve did not answer within 60 s"
+                time.sleep(0.2)
+        assert response.status_code == 200
+        assert response.json()["revision"]
+        assert httpx.get(f"http://127.0.0.1:{port}/api/v1/objects").json()["total"] == 0
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)
