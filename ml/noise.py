@@ -24,7 +24,8 @@ size n_demos x n_demos is ever built, so 10,000+ demonstrations are fine.
 
 Default thresholds (see :class:`NoiseConfig`) are on DTW-MT's own scale: one unit is 7.5 mm or
 3.75 degrees of error at the part origin, and the paper's experts judged a transfer with
-DTW-MT < 10 as likely to succeed (Section "Results and Discussions").
+DTW-MT < 10 as likely to succeed (Section "Results and Discussions"); they were checked
+against the distance distribution of the synthetic data.
 """
 
 from __future__ import annotations
@@ -43,15 +44,24 @@ from ml.dtw import DEFAULT_PARAMS, DTWParams, pairwise
 class NoiseConfig:
     """Thresholds (DTW-MT units) and DTW parameters for :func:`handle_noise`.
 
-    t_s = 5: half the paper's success threshold, so a "similar" demonstration is one an expert
-    would clearly accept; t_d = 15: 1.5 times it, so a "dissimilar" one clearly fails. The gap
-    leaves ambiguous demonstrations out of both sets rather than mislabel them. See
-    docs/dtw-mt.md for how these sit on the synthetic data's distance distribution.
+    Defaults, chosen on the synthetic data (``ml.synthetic.generate(40, seed=0)``: 543 crowd
+    demonstrations of 174 tasks, smoothed; docs/dtw-mt.md "Noise thresholds"):
+
+    * t_s = 5: the careful crowd demonstrations of a task lie at a median 2.8 (95th
+      percentile 5.1) from its tau*, so 94 % of them are similar; only 2 % of other tasks'
+      demonstrations are (the augmentation the paper wants), and it is half the paper's
+      success threshold of 10, a transfer an expert would clearly accept.
+    * t_d = 10: the paper's success threshold itself, so "dissimilar" means "would likely fail
+      this task". No careful demonstration of the task is above it, 48 % of the deliberately
+      noisy ones and 93 % of other tasks' demonstrations are (other tasks: median 23.5, close
+      to the paper's chance level of 28).
+
+    Demonstrations between the two thresholds are in neither set rather than mislabelled.
     block: tasks per pairwise call (memory of one block: block x n_demos float32).
     """
 
     t_s: float = 5.0
-    t_d: float = 15.0
+    t_d: float = 10.0
     params: DTWParams = DEFAULT_PARAMS
     block: int = 1024
 
