@@ -20,6 +20,7 @@ bundle fails with a ValueError that names the array before any training starts.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import os
 import tempfile
@@ -170,7 +171,7 @@ class Bundle:
             from ml import dtw
 
             trajs = self.dense_list()
-            self._cache["demo_dtw"] = np.asarray(dtw.pairwise(trajs), dtype=np.float32)
+            self._cache["demo_dtw"] = dtw.pairwise(trajs, dtype=np.float32)
         return self._cache["demo_dtw"]
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -231,6 +232,16 @@ def _check_trajectories(T: np.ndarray, name: str) -> None:
     norms = np.linalg.norm(T[..., 4:8], axis=-1)
     if T.size and np.any(norms < 1e-9):
         raise ValueError(f"{name}: zero-length quaternion")
+
+
+def bundle_hash(bundle: Bundle) -> str:
+    """SHA-256 over every array (name, dtype, shape, bytes) in name order: the data's identity."""
+    h = hashlib.sha256()
+    for name, arr in sorted(bundle.arrays().items()):
+        a = np.ascontiguousarray(arr)
+        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
 
 
 def save_bundle(bundle: Bundle, path: str | os.PathLike[str]) -> None:
