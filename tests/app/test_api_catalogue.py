@@ -155,3 +155,20 @@ def test_unexpected_errors_become_logged_500_problems(settings: Any) -> None:
     with TestClient(app, raise_server_exceptions=False) as c:
         body = _problem(c.get("/boom"), 500)
     assert "kaput" not in body["detail"]  # internals stay in the log
+
+
+def test_healthz_is_503_on_an_unmigrated_database(tmp_path: Any) -> None:
+    from fastapi.testclient import TestClient
+
+    from app.core.settings import Settings
+    from app.main import create_app
+
+    settings = Settings(
+        env="test",
+        database_url=f"sqlite:///{tmp_path}/empty.sqlite3",
+        data_dir=tmp_path / "data",
+        migrate_on_startup=False,
+    )
+    with TestClient(create_app(settings)) as c:
+        body = _problem(c.get("/healthz"), 503)
+    assert "robobarista db upgrade" in body["detail"]
