@@ -44,8 +44,8 @@ from ml.dtw import DEFAULT_PARAMS, DTWParams, pairwise
 class NoiseConfig:
     """Thresholds (DTW-MT units) and DTW parameters for :func:`handle_noise`.
 
-    Defaults, chosen on the synthetic data (``ml.synthetic.generate(40, seed=0)``: 543 crowd
-    demonstrations of 174 tasks, smoothed; docs/dtw-mt.md "Noise thresholds"):
+    Defaults, chosen on the synthetic data (``ml.synthetic.generate(40, seed=0)``: 456 crowd
+    demonstrations of 87 tasks, smoothed; docs/dtw-mt.md "Noise thresholds"):
 
     * t_s = 5: the careful crowd demonstrations of a task lie at a median 2.8 (95th
       percentile 5.1) from its tau*, so 94 % of them are similar; only 2 % of other tasks'
