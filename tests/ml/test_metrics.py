@@ -53,3 +53,16 @@ def test_bad_values_raise(bad: np.ndarray) -> None:
 def test_manual_length_mismatch_raises() -> None:
     with pytest.raises(ValueError, match="manual ids"):
         metrics.per_manual(np.array([1.0, 2.0]), ["a"])
+
+
+def test_consensus_picks_the_demo_closest_to_the_others() -> None:
+    from ml import trajectory as tr
+
+    def line(x: float) -> np.ndarray:
+        return tr.smooth(np.array([[0, x, 0, 0.1, 0, 0, 0, 1], [1, x, 0, 0.0, 0, 0, 0, 1]]))
+
+    trajs = [line(0.0), line(0.01), line(0.02), line(0.2)]  # 0.01 is in the middle
+    assert metrics.consensus(trajs) == 1
+    assert metrics.consensus(trajs[:2]) == 0
+    with pytest.raises(ValueError):
+        metrics.consensus([])
