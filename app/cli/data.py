@@ -25,6 +25,8 @@ from rich.progress import (
     TimeElapsedColumn,
 )
 from sqlalchemy import func, select
+from sqlalchemy.engine import make_url
+from sqlalchemy.exc import OperationalError
 
 from app.cli import cli, db_cli
 from app.core.blobs import BlobStore
@@ -38,6 +40,7 @@ from ml.dataset import Dataset, DatasetError
 err = Console(stderr=True)
 
 EXIT_BAD_INPUT = 2
+EXIT_UNAVAILABLE = 1
 
 
 class ImportFormat(StrEnum):
@@ -66,6 +69,19 @@ def _settings() -> Settings:
         return get_settings()
     except ValueError as exc:
         _fail(f"configuration error: {exc}")
+
+
+def _migrate(settings: Settings, revision: str = "head") -> None:
+    """``alembic upgrade`` with a one-line message (exit 1) when the database is unreachable."""
+    try:
+        upgrade(settings.database_url, revision)
+    except OperationalError as exc:
+        typer.echo(f"cannot reach the database {_safe_url(settings)}: {exc.orig}", err=True)
+        raise typer.Exit(EXIT_UNAVAILABLE) from None
+
+
+def _safe_url(settings: Settings) -> str:
+    return make_url(settings.database_url).render_as_string(hide_password=True)
 
 
 @contextmanager
@@ -128,7 +144,7 @@ def db_upgrade(
 ) -> None:
     """Migrate the database (ROBOBARISTA_DATABASE_URL) to the newest schema (Alembic)."""
     settings = _settings()
-    upgrade(settings.database_url, revision)
+    _migrate(settings, revision)
     engine = make_engine(settings.database_url)
     try:
         typer.echo(f"database at revision {current_revision(engine)}")
@@ -182,7 +198,7 @@ def demo(
     synonyms, expert trajectories and noisy crowd demonstrations (docs/synthetic.md).
     """
     settings = _settings()
-    upgrade(settings.database_url)
+    _migrate(settings)
     if if_empty:
         count = _object_count(settings)
         if count:
@@ -220,7 +236,7 @@ def import_(
     from ml.dataset import read_dataset
 
     settings = _settings()
-    upgrade(settings.database_url)
+    _migrate(settings)
     start = time.perf_counter()
     try:
         with err.status(f"reading {directory}"):
@@ -246,7 +262,7 @@ def export(
     from ml.dataset import write_dataset
 
     settings = _settings()
-    upgrade(settings.database_url)
+    _migrate(settings)
     engine = make_engine(settings.database_url)
     start = time.perf_counter()
     try:

@@ -454,3 +454,13 @@ def test_serve_migrates_a_fresh_database_and_answers(tmp_path: Path) -> None:
     finally:
         proc.terminate()
         proc.wait(timeout=20)
+
+
+def test_unreachable_database_is_one_clear_line() -> None:
+    url = "postgresql+psycopg://postgres:hunter2@127.0.0.1:1/nowhere"
+    result = CliRunner().invoke(cli, ["--database-url", url, "db", "upgrade"])
+    assert result.exit_code == 1
+    assert "cannot reach the database postgresql+psycopg://postgres:***@127.0.0.1:1" in (
+        result.stderr
+    )
+    assert "hunter2" not in result.stderr
