@@ -1,0 +1,107 @@
+"""Rigid transforms and joints for the synthetic generator (metres, radians, world z up).
+
+A :class:`Pose` maps local coordinates to its parent: ``p_parent = R @ p_local + t``. A
+:class:`Joint` is how a part moves (the articulation record of docs/dataset-format.md); its
+:meth:`Joint.move` carries a point and an orientation with the part, which is how the expert and
+crowd trajectories follow a knob's twist or a door's swing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+
+def unit(v: np.ndarray) -> np.ndarray:
+    """``v / |v|`` for a non-zero ``(3,)`` vector."""
+    v = np.asarray(v, dtype=np.float64)
+    return v / np.linalg.norm(v)
+
+
+def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    """``(3, 3)`` rotation by ``angle`` rad about ``axis`` (right-hand rule)."""
+    return Rotation.from_rotvec(unit(axis) * float(angle)).as_matrix()
+
+
+def rot_z(angle: float) -> np.ndarray:
+    return rotation_about(np.array([0.0, 0.0, 1.0]), angle)
+
+
+def perpendicular(v: np.ndarray) -> np.ndarray:
+    """Some unit vector perpendicular to ``v``."""
+    v = unit(v)
+    ref = np.array([0.0, 0.0, 1.0]) if abs(v[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    return unit(np.cross(v, ref))
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Rigid transform ``p_parent = R @ p + t``; ``R (3, 3)``, ``t (3,)``."""
+
+    R: np.ndarray
+    t: np.ndarray
+
+    @staticmethod
+    def identity() -> Pose:
+        return Pose(np.eye(3), np.zeros(3))
+
+    def point(self, p: np.ndarray) -> np.ndarray:
+        """Transform points ``(..., 3)``."""
+        return np.asarray(p) @ self.R.T + self.t
+
+    def vector(self, v: np.ndarray) -> np.ndarray:
+        """Rotate directions ``(..., 3)``."""
+        return np.asarray(v) @ self.R.T
+
+    def then(self, parent: Pose) -> Pose:
+        """This pose expressed in ``parent``'s parent: ``parent ∘ self``."""
+        return Pose(parent.R @ self.R, parent.R @ self.t + parent.t)
+
+    def matrix(self) -> np.ndarray:
+        m = np.eye(4)
+        m[:3, :3], m[:3, 3] = self.R, self.t
+        return m
+
+
+@dataclass(frozen=True)
+class Joint:
+    """A part's joint: ``kind`` revolute | prismatic | fixed, unit ``axis``, a point ``origin``
+    on the axis, and ``limits`` (lo, hi) in rad or m measured from the pose in the scan."""
+
+    kind: str
+    axis: np.ndarray
+    origin: np.ndarray
+    limits: tuple[float, float]
+
+    def move(
+        self, amount: float, point: np.ndarray, rotation: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Carry a rigidly attached ``point (3,)`` and ``rotation (3, 3)`` by ``amount``."""
+        if self.kind == "revolute":
+            r = rotation_about(self.axis, amount)
+            return r @ (point - self.origin) + self.origin, r @ rotation
+        if self.kind == "prismatic":
+            return point + self.axis * amount, rotation
+        return point.copy(), rotation.copy()
+
+    def transformed(self, pose: Pose) -> Joint:
+        """The same joint expressed in ``pose``'s parent frame."""
+        return Joint(self.kind, unit(pose.vector(self.axis)), pose.point(self.origin), self.limits)
+
+
+def gripper_rotation(approach: np.ndarray, fingers: np.ndarray) -> np.ndarray:
+    """Gripper orientation ``(3, 3)``: columns x = approach (wrist -> fingertips, PR2-style),
+    y = the direction the fingers close along (made perpendicular to x), z = x × y."""
+    x = unit(approach)
+    y = np.asarray(fingers, dtype=np.float64) - (np.asarray(fingers) @ x) * x
+    if np.linalg.norm(y) < 1e-6:
+        y = perpendicular(x)
+    y = unit(y)
+    return np.stack([x, y, np.cross(x, y)], axis=1)
+
+
+def quaternion_of(rotation: np.ndarray) -> np.ndarray:
+    """x-y-z-w quaternion ``(4,)`` of a rotation matrix (w >= 0)."""
+    return Rotation.from_matrix(rotation).as_quat(canonical=True)
