@@ -30,7 +30,11 @@ ROBOBARISTA = Path(sys.executable).with_name("robobarista")
 
 
 @pytest.fixture(autouse=True)
-def _fresh_settings() -> Iterator[None]:
+def _fresh_settings(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """--database-url/--data-dir write os.environ (so subprocesses inherit them): undo that."""
+    for name in ("ROBOBARISTA_DATABASE_URL", "ROBOBARISTA_DATA_DIR"):
+        monkeypatch.setenv(name, "unset-by-test")
+        monkeypatch.delenv(name)
     get_settings.cache_clear()
     yield
     get_settings.cache_clear()
