@@ -67,3 +67,4 @@ def main() -> None:
 
 # Command modules (each registers its commands on `cli` when imported).
 from app.cli import data  # noqa: E402, F401
+from app.cli import evaluate  # noqa: E402, F401

@@ -1,0 +1,112 @@
+"""``robobarista evaluate``: cross-validated Table 1 of every model (ml/evaluate.py).
+
+    robobarista evaluate --features F.npz --folds 5 --models all --json OUT.json --report DIR
+    robobarista evaluate --dataset DIR --models chance,tasksim_weights,ours
+
+Bad input (an unreadable bundle or dataset, an unknown model, a fold with nothing to score)
+exits with status 2 and one line on stderr naming the file (and line, for dataset files).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated, NoReturn
+
+import typer
+
+from app.cli import cli
+
+EXIT_BAD_INPUT = 2
+
+
+def _fail(message: str) -> NoReturn:
+    typer.echo(message, err=True)
+    raise typer.Exit(EXIT_BAD_INPUT)
+
+
+def _load(features: Path | None, dataset: Path | None):  # type: ignore[no-untyped-def]
+    from ml.bundle import bundle_from_dataset, load_bundle
+    from ml.dataset import DatasetError, read_dataset
+
+    if (features is None) == (dataset is None):
+        _fail("evaluate: give exactly one of --features F.npz or --dataset DIR")
+    if features is not None:
+        try:
+            return load_bundle(features)
+        except ValueError as exc:
+            _fail(str(exc))
+    assert dataset is not None
+    try:
+        ds = read_dataset(dataset)
+    except DatasetError as exc:
+        _fail(f"{dataset / exc.path}:{exc.line or 1}: {exc.message}")
+    except (OSError, ValueError) as exc:
+        _fail(f"{dataset}: {exc}")
+    try:
+        return bundle_from_dataset(ds)
+    except ValueError as exc:
+        _fail(f"{dataset}: {exc}")
+
+
+@cli.command("evaluate")
+def evaluate_command(
+    features: Annotated[
+        Path | None, typer.Option("--features", help="Feature bundle (.npz) to evaluate on.")
+    ] = None,
+    dataset: Annotated[
+        Path | None, typer.Option("--dataset", help="Dataset directory (native or original).")
+    ] = None,
+    folds: Annotated[int, typer.Option("--folds", min=2, help="Cross-validation folds.")] = 5,
+    models: Annotated[
+        str, typer.Option("--models", help="'all' or comma-separated model names.")
+    ] = "all",
+    json_out: Annotated[
+        Path | None, typer.Option("--json", help="Write the evaluation JSON here.")
+    ] = None,
+    report: Annotated[
+        Path | None, typer.Option("--report", help="Write the report directory here.")
+    ] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Base seed of every fit.")] = 0,
+    keep_going: Annotated[
+        bool, typer.Option("--keep-going", help="Report a failing model and run the rest.")
+    ] = False,
+) -> None:
+    """Cross-validate Table 1's models by object fold; print the JSON (paper, "Results")."""
+    from ml import evaluate
+    from ml import report as report_mod
+    from ml.baselines import select
+
+    try:
+        factories = select(models)
+    except ValueError as exc:
+        _fail(f"--models: {exc}")
+    bundle = _load(features, dataset)
+    keep = ("ours",) if report is not None else ()
+    try:
+        ev = evaluate.cross_validate(
+            bundle,
+            factories,
+            folds=folds,
+            seed=seed,
+            keep_fold_models=keep,
+            keep_going=keep_going,
+        )
+    except ValueError as exc:
+        _fail(f"{features or dataset}: {exc}")
+    result = ev.to_json()
+    text = json.dumps(result, indent=2)
+    if json_out is not None:
+        json_out.parent.mkdir(parents=True, exist_ok=True)
+        json_out.write_text(text + "\n", encoding="utf-8")
+    if report is not None:
+        files = report_mod.write_report(
+            result,
+            report,
+            bundle=bundle,
+            embedding_model=ev.fold_models.get("ours"),
+            train_tasks=ev.splits[0].train_tasks,
+        )
+        typer.echo(f"report: {', '.join(str(f) for f in files)}", err=True)
+    sys.stdout.write(text + "\n")
