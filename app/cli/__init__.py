@@ -65,6 +65,7 @@ def main() -> None:
     cli()
 
 
-# Command modules (each registers its commands on `cli` when imported).
-from app.cli import data  # noqa: E402, F401
-from app.cli import evaluate  # noqa: E402, F401
+# Command modules (each registers its commands on `cli` when imported), one line each in this
+# form, which import sorting keeps on separate lines: `import app.cli.<module>  # noqa: E402`.
+import app.cli.data  # noqa: E402
+import app.cli.evaluate  # noqa: E402, F401
