@@ -193,6 +193,7 @@ export class App {
       this.els.banner.textContent = "Preview: this is what the task looks like. Accept the task to start; editing and submitting are disabled until then.";
       this.els.banner.style.display = "block";
       this.els.banner.dataset.kind = "preview";
+      this.status.set("info", "Preview (read-only)");
     }
   }
 
@@ -623,11 +624,13 @@ export class App {
     const t = this.task;
     if (!t) return;
     this.els.next.setAttribute("disabled", "");
+    this.ready = false;
     try {
       const s = await this.api.complete(t.id);
       await this.route(s);
     } catch (err) {
       this.showError(err);
+      this.ready = true;
     } finally {
       this.els.next.removeAttribute("disabled");
     }

@@ -259,26 +259,30 @@ export class Viewer {
     this.requestRender();
   }
 
-  /** Attach (or detach) the arrows and rings to the gripper. */
+  /** Ask for the arrows and rings on the gripper; shown only while the viewer is interactive. */
   setGizmo(on: boolean): void {
-    if (on === this.gizmoOn && !(on && !this.move.object)) return;
     this.gizmoOn = on;
-    if (on && this.interactive) {
+    this.applyGizmo();
+  }
+
+  private applyGizmo(): void {
+    const want = this.gizmoOn && this.interactive;
+    if (want && !this.move.object) {
       this.move.attach(this.gripper.group);
       this.turn.attach(this.gripper.group);
-    } else if (!this.dragging) {
+    } else if (!want && this.move.object && !this.dragging) {
       this.move.detach();
       this.turn.detach();
     }
     this.requestRender();
   }
 
-  /** Read-only (preview) or while an overlay is open: no gizmo, clicks ignored. */
+  /** Read-only (preview, submitted) or while an overlay is open: no gizmo, clicks ignored. */
   setInteractive(on: boolean): void {
     this.interactive = on;
     this.move.enabled = on;
     this.turn.enabled = on;
-    if (!on) this.setGizmo(false);
+    this.applyGizmo();
   }
 
   setTrail(samples: readonly TrailSample[], selected: number | null): void {
