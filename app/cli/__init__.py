@@ -65,7 +65,7 @@ def main() -> None:
     cli()
 
 
-# Command modules (each registers its commands on `cli` when imported), one line each in this
-# form, which import sorting keeps on separate lines: `import app.cli.<module>  # noqa: E402`.
-import app.cli.data  # noqa: E402
+# Command modules (each registers its commands on `cli` when imported): one plain
+# `import app.cli.<module>` line each (noqa E402, F401), a form import sorting keeps apart.
+import app.cli.data  # noqa: E402, F401
 import app.cli.evaluate  # noqa: E402, F401
