@@ -96,8 +96,8 @@ describe("named waypoints", () => {
   });
 });
 
-// Shared vectors written by ml/trajectory.py (tests/vectors/make_interpolation.py): the browser's
-// interpolation must agree with the Python one. The file is another helper's; skip until it exists.
+// Shared vectors written from ml/trajectory.py (tests/vectors/make_interpolation.py): the browser's
+// interpolation must agree with the Python one to the file's tolerance.
 const vectorsPath = fileURLToPath(new URL("../../../tests/vectors/interpolation.json", import.meta.url));
 interface Vectors {
   version: number;
@@ -108,21 +108,25 @@ interface Vectors {
   smooth: { name: string; waypoints: number[][]; expected: number[][] }[];
 }
 
-describe.skipIf(!existsSync(vectorsPath))("tests/vectors/interpolation.json (parity with ml/trajectory.py)", () => {
+describe("tests/vectors/interpolation.json (parity with ml/trajectory.py)", () => {
   const v = existsSync(vectorsPath) ? (JSON.parse(readFileSync(vectorsPath, "utf8")) as Vectors) : null;
   it("has the agreed version and steps", () => {
+    expect(v, `missing ${vectorsPath}`).not.toBeNull();
     expect(v!.version).toBe(1);
     expect(v!.interpolate.length).toBeGreaterThan(0);
     expect(v!.smooth.length).toBeGreaterThan(0);
   });
   it("interpolate cases", () => {
-    for (const c of v!.interpolate) sameRow(interpolate(c.a, c.b, c.s), c.expected, v!.tolerance);
+    for (const c of v!.interpolate) {
+      const got = interpolate(c.a, c.b, c.s);
+      close(got, c.expected, v!.tolerance); // same hemisphere too, not only the same rotation
+    }
   });
   it("smooth cases", () => {
     for (const c of v!.smooth) {
       const got = smooth(c.waypoints.map((r) => validateRow(r)), v!.step_t, v!.step_r_deg);
       expect(got.length, c.name).toBe(c.expected.length);
-      got.forEach((r, k) => sameRow(r, c.expected[k], v!.tolerance));
+      got.forEach((r, k) => close(r, c.expected[k], v!.tolerance));
     }
   });
 });

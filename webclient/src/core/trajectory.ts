@@ -60,11 +60,11 @@ export function toNamed(rows: readonly Row[]): NamedWaypoint[] {
 /**
  * Pose between rows a (s=0) and b (s=1): lerp of the position, shortest-arc slerp of the
  * orientation (on a's hemisphere); the gripper state is a's for s < 1 and b's at s = 1, as in
- * `ml.trajectory.interpolate`.
+ * `ml.trajectory.interpolate`. Input quaternions are normalised first.
  */
 export function interpolate(a: readonly number[], b: readonly number[], s: number): Row {
   const t = [(1 - s) * a[1] + s * b[1], (1 - s) * a[2] + s * b[2], (1 - s) * a[3] + s * b[3]];
-  const q = slerp(a.slice(4, 8), b.slice(4, 8), s);
+  const q = slerp(qnormalize(a.slice(4, 8)), qnormalize(b.slice(4, 8)), s);
   return [s < 1 ? a[0] : b[0], ...t, ...q];
 }
 
