@@ -136,7 +136,10 @@ def _asin(h: float) -> float:
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _cost_rows(pa, a0, nrows, pb, b0, mb, kt, kr, beta, cost):
+def _cost_rows(
+    pa: np.ndarray, a0: int, nrows: int, pb: np.ndarray, b0: int, mb: int,
+    kt: float, kr: float, beta: float, cost: np.ndarray,
+) -> None:  # fmt: skip
     """cost[r, j] = c(a_{a0+r}, b_{b0+j}) for r < nrows, j < mb (packed layout, see _pack)."""
     for r in range(nrows):
         k = a0 + r
@@ -161,7 +164,10 @@ def _cost_rows(pa, a0, nrows, pb, b0, mb, kt, kr, beta, cost):
 
 
 @njit(cache=True, error_model="numpy")
-def _fill(pa, a0, ma, pb, b0, mb, kt, kr, beta, tool, cost, dmat):
+def _fill(
+    pa: np.ndarray, a0: int, ma: int, pb: np.ndarray, b0: int, mb: int,
+    kt: float, kr: float, beta: float, tool: bool, cost: np.ndarray, dmat: np.ndarray,
+) -> float:  # fmt: skip
     """Fill the DP matrix ``dmat[:ma, :mb]`` for one pair; returns D(m_A, m_B)."""
     # Row 0.
     _cost_rows(pa, a0, 1, pb, b0, mb, kt, kr, beta, cost)
@@ -207,11 +213,11 @@ def _fill(pa, a0, ma, pb, b0, mb, kt, kr, beta, tool, cost, dmat):
                     left = cost[r, j] + min(min(dmat[row - 1, j - 1], dmat[row - 1, j]), left)
                     dmat[row, j] = left
         i += nr
-    return dmat[ma - 1, mb - 1]
+    return float(dmat[ma - 1, mb - 1])
 
 
 @njit(cache=True, error_model="numpy")
-def _lengths(dmat, ma, mb, lmat):
+def _lengths(dmat: np.ndarray, ma: int, mb: int, lmat: np.ndarray) -> None:
     """lmat[i, j] = cells on the shortest of the minimum-cost paths from (0, 0) to (i, j).
 
     Lexicographic (cost, length) DP over the filled ``dmat``; only needed when the walk back
@@ -241,7 +247,7 @@ def _lengths(dmat, ma, mb, lmat):
 
 
 @njit(cache=True, error_model="numpy")
-def _walk_back(dmat, ma, mb, lmat, path):
+def _walk_back(dmat: np.ndarray, ma: int, mb: int, lmat: np.ndarray, path: np.ndarray) -> int:
     """Walk the DP's argmin choices back from (ma-1, mb-1); fill ``path`` (end first) when it
     has rows, and return the number of cells on the path.
 
@@ -298,13 +304,20 @@ def _walk_back(dmat, ma, mb, lmat, path):
 
 
 @njit(cache=True, error_model="numpy")
-def _one(pa, a0, ma, pb, b0, mb, kt, kr, beta, tool, cost, dmat, lmat, path):
+def _one(
+    pa: np.ndarray, a0: int, ma: int, pb: np.ndarray, b0: int, mb: int,
+    kt: float, kr: float, beta: float, tool: bool,
+    cost: np.ndarray, dmat: np.ndarray, lmat: np.ndarray, path: np.ndarray,
+) -> tuple[float, int]:  # fmt: skip
     total = _fill(pa, a0, ma, pb, b0, mb, kt, kr, beta, tool, cost, dmat)
     return total, _walk_back(dmat, ma, mb, lmat, path)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def _pairwise_sym(p, off, maxm, kt, kr, beta, tool, out):
+def _pairwise_sym(
+    p: np.ndarray, off: np.ndarray, maxm: int,
+    kt: float, kr: float, beta: float, tool: bool, out: np.ndarray,
+) -> None:  # fmt: skip
     """Upper triangle of the symmetric matrix, mirrored; rows r and n-1-r share one task."""
     n = off.shape[0] - 1
     nopath = np.empty((0, 2), dtype=np.int64)
@@ -330,7 +343,10 @@ def _pairwise_sym(p, off, maxm, kt, kr, beta, tool, out):
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def _pairwise_rect(pa, offa, pb, offb, maxa, maxb, kt, kr, beta, tool, out):
+def _pairwise_rect(
+    pa: np.ndarray, offa: np.ndarray, pb: np.ndarray, offb: np.ndarray, maxa: int, maxb: int,
+    kt: float, kr: float, beta: float, tool: bool, out: np.ndarray,
+) -> None:  # fmt: skip
     na = offa.shape[0] - 1
     nb = offb.shape[0] - 1
     nopath = np.empty((0, 2), dtype=np.int64)
@@ -428,8 +444,9 @@ def pairwise(
     maxa = int(np.diff(offa).max())
     previous = numba.get_num_threads()
     if threads is not None:
-        if not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
-            raise ValueError(f"pairwise: threads must be in 1..{numba.config.NUMBA_NUM_THREADS}")
+        limit = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+        if not 1 <= threads <= limit:
+            raise ValueError(f"pairwise: threads must be in 1..{limit}")
         numba.set_num_threads(threads)
     try:
         # Dynamic scheduling in chunks of rows (about 16 per thread) keeps both cores busy

@@ -68,12 +68,13 @@ class PartFrame:
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v)
+    out: np.ndarray = v / np.linalg.norm(v)
+    return out
 
 
 def robust_origin(points: np.ndarray) -> np.ndarray:
     """Trimmed centroid (see the module docstring) of ``points (n, 3)``, n >= 1."""
-    centre = points.mean(axis=0)
+    centre: np.ndarray = points.mean(axis=0)
     for _ in range(2):
         dist = np.linalg.norm(points - centre, axis=1)
         keep = dist <= OUTLIER_FACTOR * np.median(dist)

@@ -38,7 +38,8 @@ def normalized(q: np.ndarray, *, name: str = "quaternion") -> np.ndarray:
     if np.any(norms < MIN_NORM):
         bad = np.argwhere(norms[..., 0] < MIN_NORM)[0]
         raise ValueError(f"{name}: zero-length quaternion at index {tuple(int(i) for i in bad)}")
-    return arr / norms
+    out: np.ndarray = arr / norms
+    return out
 
 
 def angle(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
@@ -48,7 +49,8 @@ def angle(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
     rotation). Inputs must already be unit length; broadcasting over ``(..., 4)``.
     """
     dot = np.abs(np.sum(np.asarray(qa) * np.asarray(qb), axis=-1))
-    return 2.0 * np.arccos(np.minimum(dot, 1.0))
+    out: np.ndarray = 2.0 * np.arccos(np.minimum(dot, 1.0))
+    return out
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
@@ -76,19 +78,23 @@ def slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
 
 def multiply(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
     """Hamilton product ``qa * qb`` (apply ``qb`` first, then ``qa``), ``(..., 4)``."""
-    return (Rotation.from_quat(qa) * Rotation.from_quat(qb)).as_quat()
+    out: np.ndarray = (Rotation.from_quat(qa) * Rotation.from_quat(qb)).as_quat()
+    return out
 
 
 def inverse(q: np.ndarray) -> np.ndarray:
     """Inverse (conjugate) of unit quaternions ``(..., 4)``."""
-    return Rotation.from_quat(q).inv().as_quat()
+    out: np.ndarray = Rotation.from_quat(q).inv().as_quat()
+    return out
 
 
 def to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrices ``(..., 3, 3)`` of unit quaternions ``(..., 4)``."""
-    return Rotation.from_quat(q).as_matrix()
+    out: np.ndarray = Rotation.from_quat(q).as_matrix()
+    return out
 
 
 def from_matrix(rotation: np.ndarray) -> np.ndarray:
     """Canonical quaternion (w >= 0, scipy's rule) of rotation matrices ``(..., 3, 3)``."""
-    return Rotation.from_matrix(rotation).as_quat(canonical=True)
+    out: np.ndarray = Rotation.from_matrix(rotation).as_quat(canonical=True)
+    return out

@@ -137,7 +137,8 @@ def _segment_lengths(run: np.ndarray) -> np.ndarray:
     """Lengths of a run's segments in smoothing-step units: max(d / 1 cm, angle / 5 deg)."""
     d = np.linalg.norm(np.diff(run[:, 1:4], axis=0), axis=1) / 0.01
     ang = np.degrees(quaternion.angle(run[:-1, 4:8], run[1:, 4:8])) / 5.0
-    return np.maximum(d, ang)
+    out: np.ndarray = np.maximum(d, ang)
+    return out
 
 
 def _allocate(total: int, weights: np.ndarray) -> np.ndarray:
@@ -152,7 +153,8 @@ def _allocate(total: int, weights: np.ndarray) -> np.ndarray:
     left = extra - int(base.sum())
     order = np.argsort(-(share - base), kind="stable")  # ties: earlier run first
     base[order[:left]] += 1
-    return counts + base
+    out: np.ndarray = counts + base
+    return out
 
 
 def _sample_run(run: np.ndarray, count: int) -> np.ndarray:
