@@ -87,7 +87,7 @@ def to_named(traj: np.ndarray) -> list[dict[str, Any]]:
     ]
 
 
-def steps_between(a: np.ndarray, b: np.ndarray, *, step_t: float, step_r_deg: float) -> int:
+def _steps_between(a: np.ndarray, b: np.ndarray, *, step_t: float, step_r_deg: float) -> int:
     """Number of interpolation steps from waypoint ``a`` to ``b`` (>= 1).
 
     ``max(ceil(d_T / step_t), ceil(angle_deg / step_r_deg))`` where ``d_T`` is the Euclidean
@@ -100,12 +100,7 @@ def steps_between(a: np.ndarray, b: np.ndarray, *, step_t: float, step_r_deg: fl
     return max(k, 1)
 
 
-def interpolate(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
-    """Waypoint at fraction ``s`` in [0, 1] from ``a`` to ``b``: lerp + shortest-arc slerp.
-
-    The gripper state is ``a``'s for ``s < 1`` and ``b``'s at ``s = 1``. The quaternion stays
-    on ``a``'s hemisphere (see :func:`ml.quaternion.slerp`).
-    """
+def _interpolate(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
     out = np.empty(8)
     out[0] = a[0] if s < 1.0 else b[0]
     out[1:4] = (1.0 - s) * a[1:4] + s * b[1:4]
@@ -113,12 +108,35 @@ def interpolate(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
     return out
 
 
+def interpolate(a: Any, b: Any, s: float) -> np.ndarray:
+    """Waypoint at fraction ``s`` in [0, 1] from ``a`` to ``b`` (each ``(8,)``): lerp + slerp.
+
+    The gripper state is ``a``'s for ``s < 1`` and ``b``'s at ``s = 1``. Quaternions are
+    normalised first; the result stays on ``a``'s hemisphere (:func:`ml.quaternion.slerp`,
+    shortest arc). ValueError on malformed waypoints or ``s`` outside [0, 1].
+    """
+    try:
+        frac = float(s)
+    except (TypeError, ValueError):
+        frac = math.nan
+    if not 0.0 <= frac <= 1.0:
+        raise ValueError(f"interpolate: s must be a number in [0, 1], got {s!r}")
+    rows = [np.asarray(w, dtype=np.float64) for w in (a, b)]
+    if any(r.shape != (8,) for r in rows):
+        raise ValueError(
+            f"interpolate: waypoints must have shape (8,), got {[r.shape for r in rows]}"
+        )
+    pair = validate(np.stack(rows), name="interpolate waypoints")
+    return _interpolate(pair[0], pair[1], frac)
+
+
 def smooth(traj: Any, *, step_t: float = 0.01, step_r_deg: float = 5.0) -> np.ndarray:
     """The paper's smooth trajectory: waypoints inserted every <= 1 cm and <= 5 degrees.
 
     Every original waypoint is kept as given (normalised). Between consecutive waypoints with
     the same gripper state, ``k - 1`` waypoints are inserted at fractions ``j / k``
-    (:func:`steps_between`); across a gripper change nothing is inserted. Returns
+    (``max(ceil(d_T / step_t), ceil(angle / step_r_deg), 1)``, see ``_steps_between``);
+    across a gripper change nothing is inserted. Returns
     ``(m', 8)`` with ``m' >= m``.
     """
     if not (step_t > 0 and step_r_deg > 0):
@@ -127,8 +145,8 @@ def smooth(traj: Any, *, step_t: float = 0.01, step_r_deg: float = 5.0) -> np.nd
     out = [arr[0]]
     for a, b in zip(arr[:-1], arr[1:], strict=True):
         if a[0] == b[0]:
-            k = steps_between(a, b, step_t=step_t, step_r_deg=step_r_deg)
-            out.extend(interpolate(a, b, j / k) for j in range(1, k))
+            k = _steps_between(a, b, step_t=step_t, step_r_deg=step_r_deg)
+            out.extend(_interpolate(a, b, j / k) for j in range(1, k))
         out.append(b)
     return np.array(out)
 
@@ -170,7 +188,7 @@ def _sample_run(run: np.ndarray, count: int) -> np.ndarray:
         i = min(int(np.searchsorted(cum, pos, side="right")) - 1, len(run) - 2)
         span = cum[i + 1] - cum[i]
         s = 0.0 if span == 0.0 else min(max((pos - cum[i]) / span, 0.0), 1.0)
-        out[k] = interpolate(run[i], run[i + 1], s)
+        out[k] = _interpolate(run[i], run[i + 1], s)
     out[0], out[-1] = run[0], run[-1]
     return out
 

@@ -153,3 +153,18 @@ def test_world_part_roundtrip():
     assert np.all(quaternion.angle(back[:, 4:8], trajectory.validate(traj)[:, 4:8]) < 1e-6)
     with pytest.raises(ValueError, match="origin"):
         trajectory.to_world(traj, [0, 0], q)
+
+
+def test_interpolate_public_checks_and_normalises():
+    a = [0, 0, 0, 0, 0, 0, 0, 2.0]
+    b = [1, 0.1, 0, 0, 0, 0, 0, -1.0]
+    mid = trajectory.interpolate(a, b, 0.5)
+    np.testing.assert_allclose(mid, [0, 0.05, 0, 0, 0, 0, 0, 1.0])
+    assert trajectory.interpolate(a, b, 1.0)[0] == 1
+    for bad_s in (-0.1, 1.5, float("nan"), "x"):
+        with pytest.raises(ValueError, match="s must be"):
+            trajectory.interpolate(a, b, bad_s)
+    with pytest.raises(ValueError, match="shape"):
+        trajectory.interpolate(a[:7], b, 0.5)
+    with pytest.raises(ValueError, match="unknown gripper"):
+        trajectory.interpolate([7, *a[1:]], b, 0.5)
