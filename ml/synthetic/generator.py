@@ -11,8 +11,9 @@ object's instructions; crowd demonstrations (crowd.py) are good or noisy in the 
 are.
 
 Determinism: one seed fixes everything. Object ``i`` draws from
-``default_rng([seed, 1, i])``, so its geometry does not depend on how many objects follow;
-the crowd draws from ``default_rng([seed, 2])``.
+``default_rng([seed, 1, i])`` for geometry and names and ``default_rng([seed, 3, i])`` for
+sensor noise, so its geometry does not depend on how many objects follow nor on the point
+counts; the crowd draws from ``default_rng([seed, 2])``.
 """
 
 from __future__ import annotations
@@ -253,7 +254,8 @@ def _choose_slots(cat: Category, count: int, rng: np.random.Generator) -> list[t
 
 
 def _make_object(index: int, cat: Category, n_parts: int, config: SyntheticConfig) -> _Object:
-    rng = np.random.default_rng([config.seed, 1, index])
+    rng = np.random.default_rng([config.seed, 1, index])  # geometry and names
+    scan_rng = np.random.default_rng([config.seed, 3, index])  # sensor noise only
     oid = f"obj{index + 1:03d}"
     size = np.array([rng.uniform(*r) for r in cat.size])
     yaw = rng.uniform(np.radians(20), np.radians(70))
@@ -282,16 +284,16 @@ def _make_object(index: int, cat: Category, n_parts: int, config: SyntheticConfi
     )
     slots = _choose_slots(cat, n_parts, rng)
     for k, (slot, copy) in enumerate(slots, start=1):
-        obj.parts.append(_make_part(obj, k, slot, copy, size, pose, views, rng, config))
+        obj.parts.append(_make_part(obj, k, slot, copy, size, pose, views, rng, scan_rng, config))
     body_cloud = scan.capture(
         body,
         config.scene_points,
         color,
         views,
-        rng,
+        scan_rng,
         glossy=bool(color.mean() < 0.7 and color.std() < 0.02),
     )
-    obj.cloud = _scene(body_cloud, [p.cloud for p in obj.parts], config, rng)
+    obj.cloud = _scene(body_cloud, [p.cloud for p in obj.parts], config, scan_rng)
     return obj
 
 
@@ -304,6 +306,7 @@ def _make_part(
     pose: Pose,
     views: np.ndarray,
     rng: np.random.Generator,
+    scan_rng: np.random.Generator,
     config: SyntheticConfig,
 ) -> _Part:
     mount_kind = "top" if slot.face == "top" else "front"
@@ -329,7 +332,7 @@ def _make_part(
             3 * config.points_per_part,
         )
     )
-    cloud = scan.capture(mesh_world, n_points, shape.color, views, rng, glossy=shape.glossy)
+    cloud = scan.capture(mesh_world, n_points, shape.color, views, scan_rng, glossy=shape.glossy)
     frame = part_frame(cloud.points)
     joint = shape.joint.transformed(mount)
     pid = f"{obj.rec.id}/p{k}"
@@ -410,7 +413,9 @@ def _make_instructions(
     pairs: list[tuple[int, _Part, int]] = []
     for oi, o in enumerate(objects):
         for p in o.parts:
-            pairs.append((oi, p, int(rng.integers(len(p.shape.actions)))))
+            n_actions = len(p.shape.actions)  # the first action is the usual one (flush down)
+            first = rng.random() < 0.7 or n_actions == 1
+            pairs.append((oi, p, 0 if first else int(rng.integers(1, n_actions))))
     if config.n_instructions is None:
         extra = [
             (oi, p, a)

@@ -467,10 +467,10 @@ CATEGORIES: tuple[Category, ...] = (
         (
             Slot(
                 "push_bar",
-                "slide",
+                "paddle",
                 "front",
                 (-0.02, 0.02),
-                (-0.3, -0.2),
+                (0.0, 0.1),
                 ("push plate", "push bar"),
                 {"push": ("to get soap", "to dispense soap")},
             ),

@@ -7,8 +7,8 @@ Dataset": RGB-D frames stitched with Kinect Fusion, "very noisy compared to the 
   hemisphere and from above) are seen; the back of a part and the faces against the body are
   missing;
 * uneven density: a smooth random field over space keeps 35-100 % of the points;
-* missing patches: a few balls of points are cut out (sensor failures), more on glossy
-  material (chrome, glass);
+* missing patches: a few balls of points are cut out (sensor failures), up to 6 cm across
+  on a body and a sizeable share of a small part, more on glossy material (chrome, glass);
 * millimetre noise: isotropic jitter plus extra depth noise along the viewing direction, and a
   few stray points (flying pixels) centimetres away;
 * colour: the material's colour shaded by a light from above-front, with per-point noise.
@@ -34,8 +34,9 @@ class ScanConfig:
     jitter: float = 0.0015  # isotropic noise (std, m)
     depth_noise: float = 0.002  # extra noise along the view direction (std, m)
     min_keep: float = 0.35  # lowest keep probability of the density field
-    patches: float = 1.5  # mean number of missing patches per capture
-    patch_radius: tuple[float, float] = (0.15, 0.35)  # as a fraction of the mesh's size
+    patches: float = 1.2  # mean number of missing patches per capture
+    patch_radius: tuple[float, float] = (0.06, 0.18)  # as a fraction of the mesh's diagonal
+    max_patch: float = 0.06  # largest hole radius (m)
     outliers: float = 0.004  # fraction of stray points
     facing: float = 0.05  # cos threshold for a surface to be seen by a camera
 
@@ -74,8 +75,12 @@ def capture(
     # Smooth density field: a sum of two random plane waves over space; missing patches.
     k1, k2 = rng.normal(size=(2, 3)) * (6.0 / max(size, 0.05))
     ph1, ph2 = rng.uniform(0, 2 * np.pi, size=2)
-    n_patches = rng.poisson(config.patches * (2.0 if glossy else 1.0))
-    patch_radius = size * rng.uniform(*config.patch_radius, size=n_patches)
+    # Holes scale with the part but stay below max_patch; a big body gets more of them.
+    many = float(np.clip(mesh.area / 0.2, 1.0, 6.0))
+    n_patches = rng.poisson(config.patches * many * (1.5 if glossy else 1.0))
+    patch_radius = np.minimum(
+        size * rng.uniform(*config.patch_radius, size=n_patches), config.max_patch
+    )
     # Patch centres: points on the surface, fixed before sampling so every round agrees.
     centres, _ = trimesh.sample.sample_surface(
         mesh, max(n_patches, 1), seed=int(rng.integers(2**31))
