@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from helpers import CHANCE_LEVEL, fit_predict, mean_dtw
+from baseline_checks import CHANCE_LEVEL, fit_predict, mean_dtw
 
 from ml.baselines.deep import DeepScoringModel
 from ml.baselines.deep_nets import ConcatScorer, MultimodalScorer, score_all, score_pairs

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import make_tiny_bundle
-from helpers import CHANCE_LEVEL, fit_predict, mean_dtw
+from baseline_checks import CHANCE_LEVEL, fit_predict, mean_dtw
+from tiny_bundle import make_tiny_bundle
 
 from ml import evaluate
 from ml.baselines import REGISTRY, select

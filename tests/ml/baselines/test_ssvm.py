@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import CHANCE_LEVEL, fit_predict, mean_dtw
+from baseline_checks import CHANCE_LEVEL, fit_predict, mean_dtw
 
 from ml.baselines import cutting_plane
 from ml.baselines import ssvm_features as sf

@@ -1,0 +1,81 @@
+"""Table 1 on the paper-sized synthetic benchmark: 5-fold CV of every model, JSON + report.
+
+    .venv/bin/python benchmarks/table1.py --report out/table1 [--models all] [--seed 0]
+
+Generates ``ml.synthetic.paper_sized(seed)`` (about 116 objects, 249 parts, 250 instructions,
+1,225 crowd demonstrations, a third noisy, and one expert demonstration per instruction),
+builds its feature bundle, cross-validates the models by object fold (ml/evaluate.py) and
+prints the evaluation JSON (plus wall time and the machine's load average) on stdout; the
+report directory gets Table 1, the accuracy-threshold plot and the t-SNE figures. ``--bundle``
+caches the bundle (.npz) between runs. Timings depend on the machine; the load average is
+printed with them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from ml import evaluate, report  # noqa: E402
+from ml.baselines import select  # noqa: E402
+from ml.bundle import bundle_from_dataset, load_bundle, save_bundle  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--models", default="all")
+    ap.add_argument("--folds", type=int, default=5)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--report", type=Path, default=None)
+    ap.add_argument("--bundle", type=Path, default=None, help="cache of the feature bundle")
+    ap.add_argument("--keep-going", action="store_true")
+    args = ap.parse_args()
+
+    started = time.perf_counter()
+    if args.bundle is not None and args.bundle.exists():
+        bundle = load_bundle(args.bundle)
+    else:
+        from ml.synthetic import paper_sized
+
+        bundle = bundle_from_dataset(paper_sized(seed=args.seed))
+        if args.bundle is not None:
+            save_bundle(bundle, args.bundle)
+    prepared = time.perf_counter()
+    ev = evaluate.cross_validate(
+        bundle,
+        select(args.models),
+        folds=args.folds,
+        seed=args.seed,
+        keep_fold_models=("ours",) if args.report else (),
+        keep_going=args.keep_going,
+    )
+    done = time.perf_counter()
+    out = ev.to_json()
+    out["benchmark"] = {
+        "dataset": f"ml.synthetic.paper_sized(seed={args.seed})",
+        "prepare_s": round(prepared - started, 1),
+        "evaluate_s": round(done - prepared, 1),
+        "load_average": list(os.getloadavg()),
+        "cpus": os.cpu_count(),
+        "machine": platform.processor() or platform.machine(),
+    }
+    if args.report is not None:
+        report.write_report(
+            out,
+            args.report,
+            bundle=bundle,
+            embedding_model=ev.fold_models.get("ours"),
+            train_tasks=ev.splits[0].train_tasks,
+        )
+    print(json.dumps(out, indent=2))
+
+
+if __name__ == "__main__":
+    main()
