@@ -20,7 +20,12 @@ if (!token) {
   );
 } else {
   const app = new App(root, token);
+  app.mark("boot");
+  // Ask for the session first: the request runs while WebGL starts up.
+  const early = app.api.session();
+  early.catch(() => undefined);
   app.mount();
+  app.mark("mounted");
   installHooks(app);
-  void app.start();
+  void app.start(early);
 }

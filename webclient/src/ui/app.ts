@@ -156,9 +156,12 @@ export class App {
 
   // ---------------------------------------------------------------- session flow
 
-  async start(): Promise<void> {
+  /** `early` is the session request main.ts started before the viewer was built. */
+  async start(early?: Promise<SessionJSON>): Promise<void> {
     try {
-      await this.route(await this.api.session());
+      const s = await (early ?? this.api.session());
+      this.mark("session");
+      await this.route(s);
     } catch (err) {
       this.fatal(err);
     }
@@ -231,13 +234,24 @@ export class App {
     this.els.loading.style.display = "flex";
     await this.autosaver.flush();
     const task = kind === "tutorial" ? await this.api.tutorial() : await this.api.assignment(id);
-    const drafts = kind === "assignment" ? await this.api.drafts(task.id).catch(() => ({ drafts: [] })) : { drafts: [] };
-    const cloud = await this.api.cloud(task.object.cloud_url);
+    this.mark("task");
     if (seq !== this.loadSeq) return;
     this.task = task;
     this.taskKind = kind;
     this.seedCache.clear();
     if (task.seeds) for (const [k, v] of Object.entries(task.seeds)) this.seedCache.set(k, v);
+    // Everything the first instruction needs is fetched at once: the time to a usable editor is
+    // one round trip plus the largest download, not the sum of six requests.
+    const first = task.instructions.find((i) => !i.submitted) ?? task.instructions[0];
+    const firstPart = first ? task.parts.find((p) => String(p.id) === String(first.part_id)) : undefined;
+    const [drafts, cloud] = await Promise.all([
+      kind === "assignment" ? this.api.drafts(task.id).catch(() => ({ drafts: [] })) : Promise.resolve({ drafts: [] }),
+      this.api.cloud(task.object.cloud_url),
+      firstPart ? this.partCloud(firstPart).catch(() => null) : Promise.resolve(null),
+      first ? this.seed(first.id).catch(() => null) : Promise.resolve(null),
+    ]);
+    this.mark("cloud");
+    if (seq !== this.loadSeq) return;
     this.serverDrafts = new Map(drafts.drafts.map((d) => [String(d.instruction_id), d]));
     this.viewer.setCloud(cloud);
     this.els.title.textContent = kind === "tutorial" ? `Tutorial · ${task.object.name}` : task.object.name;
@@ -245,14 +259,20 @@ export class App {
     this.els.objectName.textContent = kind === "tutorial" ? "Practice on this object: nothing you do here is kept." : `Object: ${task.object.name}`;
     this.setReadOnly(preview);
     this.renderManual();
-    const first = task.instructions.find((i) => !i.submitted) ?? task.instructions[0];
     if (first) await this.selectInstruction(first.id);
     if (seq !== this.loadSeq) return;
     this.els.loading.style.display = "none";
     this.renderTutorialBox();
     this.refreshNext();
     await this.viewer.nextFrame();
+    this.mark("drawn");
     if (seq === this.loadSeq) this.ready = true;
+  }
+
+  /** ms since navigation start of each loading phase (benchmarks/page.py reads them). */
+  readonly timings: Record<string, number> = {};
+  mark(name: string): void {
+    this.timings[name] = Math.round(performance.now());
   }
 
   isPreview(): boolean {
@@ -354,11 +374,13 @@ export class App {
     return p;
   }
 
+  private readonly seedSources = new Map<string, string>();
+
   private async seed(instructionId: number | string): Promise<NamedWaypoint[]> {
     const key = String(instructionId);
     const cached = this.seedCache.get(key);
     if (cached) {
-      this.seedSource = this.taskKind === "tutorial" ? "Starting trajectory: a practice demonstration" : this.seedSource;
+      this.seedSource = this.taskKind === "tutorial" ? "Starting trajectory: a practice demonstration" : (this.seedSources.get(key) ?? "");
       return cached;
     }
     const s = await this.api.seed(this.task!.id, instructionId);
@@ -369,6 +391,7 @@ export class App {
         : src.kind === "transfer"
           ? `Starting trajectory: from ${src.object_name ? `“${src.object_name}”` : "another object"}`
           : "Starting trajectory: a generic approach (no similar demonstration yet)";
+    this.seedSources.set(key, this.seedSource);
     this.seedCache.set(key, s.waypoints);
     return s.waypoints;
   }

@@ -62,6 +62,10 @@ export function installHooks(app: App): void {
     get lastDemonstrationId(): number | string | null {
       return app.lastDemonstrationId;
     },
+    /** ms since navigation start at which the session, the task, the clouds and the first frame were ready. */
+    get timings(): Record<string, number> {
+      return { ...app.timings };
+    },
     get framesDrawn(): number {
       return app.viewer.frames;
     },
