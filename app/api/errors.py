@@ -3,7 +3,8 @@
 Body: ``{"type", "title", "status", "detail"}`` and, for invalid input, ``"errors": [{"field",
 "message"}]``. Routes raise :class:`Problem` (or the helpers :func:`not_found`,
 :func:`invalid`); FastAPI's validation errors are rewritten into sentences naming the field;
-Starlette's own HTTP errors (unknown route, wrong method) get the same shape. A catch-all turns
+Starlette's own HTTP errors (unknown route, wrong method) get the same shape; a database
+integrity error (a duplicate or a dangling reference, typically a race) is a 409. A catch-all turns
 an unexpected exception into a logged 500 problem; tests make sure no route reaches it.
 
 A path parameter that does not parse as an id (``/api/v1/objects/abc``) names no resource, so it
@@ -20,6 +21,7 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from sqlalchemy.exc import IntegrityError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 logger = logging.getLogger("app.errors")
@@ -157,6 +159,17 @@ async def _http_handler(request: Request, exc: Exception) -> JSONResponse:
     return problem_response(Problem(exc.status_code, detail, headers=headers))
 
 
+async def _integrity_handler(request: Request, exc: Exception) -> JSONResponse:
+    logger.warning("integrity error on %s %s: %s", request.method, request.url.path, exc)
+    return problem_response(
+        Problem(
+            409,
+            "The change conflicts with data already stored (a duplicate, or a reference to "
+            "something that no longer exists); reload and try again.",
+        )
+    )
+
+
 async def _unexpected_handler(request: Request, exc: Exception) -> JSONResponse:
     logger.exception("unhandled error on %s %s", request.method, request.url.path)
     return problem_response(
@@ -169,4 +182,5 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(Problem, _problem_handler)
     app.add_exception_handler(RequestValidationError, _validation_handler)
     app.add_exception_handler(StarletteHTTPException, _http_handler)
+    app.add_exception_handler(IntegrityError, _integrity_handler)
     app.add_exception_handler(Exception, _unexpected_handler)

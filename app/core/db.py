@@ -6,7 +6,8 @@
 * :func:`make_sessionmaker` gives sessions that do not expire objects on commit.
 * :func:`session_scope` is the unit of work for scripts and the CLI: commit on success, roll back
   on any exception, always close.
-* :func:`get_session` / :data:`SessionDep` do the same for a FastAPI request, using the session
+* :func:`get_session` / :data:`SessionDep` do the same for a FastAPI request (committed before
+  the response leaves, so a failed commit is never reported as success), using the session
   factory stored on ``app.state`` by :func:`app.main.create_app` (no module-level engine, so
   tests run apps against different databases side by side).
 """
@@ -90,4 +91,6 @@ def get_session(request: Request) -> Iterator[Session]:
         yield session
 
 
-SessionDep = Annotated[Session, Depends(get_session)]
+#: ``scope="function"``: the commit runs when the route function returns and BEFORE the response
+#: is sent, so a failing commit becomes an error answer instead of a 200 for lost data.
+SessionDep = Annotated[Session, Depends(get_session, scope="function")]

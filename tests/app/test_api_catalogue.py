@@ -7,6 +7,7 @@ from typing import Any
 
 import pytest
 
+from app.core.db import SessionDep  # module level: FastAPI resolves the annotation here
 from tests.conftest import TestDatabase
 
 PROBLEM = "application/problem+json"
@@ -172,3 +173,23 @@ def test_healthz_is_503_on_an_unmigrated_database(tmp_path: Any) -> None:
     with TestClient(create_app(settings)) as c:
         body = _problem(c.get("/healthz"), 503)
     assert "robobarista db upgrade" in body["detail"]
+
+
+def test_a_failing_commit_is_an_error_answer_not_a_success(settings: Any) -> None:
+    """The session commits before the response leaves: a conflict at commit time is a 409."""
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+    from app.models import Worker
+
+    app = create_app(settings)
+
+    @app.post("/twice")
+    def twice(session: SessionDep) -> dict[str, bool]:
+        session.add(Worker(platform="invite", external_id="same"))
+        session.add(Worker(platform="invite", external_id="same"))  # fails only at commit
+        return {"saved": True}
+
+    with TestClient(app) as c:
+        body = _problem(c.post("/twice"), 409)
+    assert "conflicts" in body["detail"]
