@@ -174,6 +174,27 @@ class Bundle:
             self._cache["demo_dtw"] = dtw.pairwise(trajs, dtype=np.float32)
         return self._cache["demo_dtw"]
 
+    def select_demos(self, keep: np.ndarray) -> Bundle:
+        """A bundle with the same tasks and only the demos where ``keep`` (n_demos,) is True."""
+        keep = np.asarray(keep, dtype=bool)
+        if keep.shape != (self.n_demos,):
+            raise ValueError(f"keep must have shape ({self.n_demos},)")
+        idx = np.flatnonzero(keep)
+        kw = {k: v for k, v in self.arrays().items() if k not in ("T_dense", "T_dense_offsets")}
+        for name in ("T", "demo_task", "demo_source", "demo_ids"):
+            if name in kw:
+                kw[name] = kw[name][idx]
+        if self.T_dense is not None:
+            rows = [self.dense(int(j)) for j in idx]
+            kw["T_dense"] = np.concatenate(rows) if rows else None
+            kw["T_dense_offsets"] = (
+                np.concatenate([[0], np.cumsum([len(r) for r in rows])]) if rows else None
+            )
+        out = Bundle(**kw)
+        if "demo_dtw" in self._cache:
+            out._cache["demo_dtw"] = self._cache["demo_dtw"][np.ix_(idx, idx)]
+        return out
+
     def arrays(self) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {}
         for f in fields(self):

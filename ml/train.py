@@ -108,6 +108,16 @@ class EmbeddingModel:
 
     # ---- training ----------------------------------------------------------------------------
     def fit(self, bundle: Bundle, train_tasks: np.ndarray, *, seed: int = 0) -> None:
+        """Train on ``train_tasks`` (bundle task indices); deterministic for a given seed."""
+        previous = torch.get_num_threads()
+        if self.config.threads > 0:
+            torch.set_num_threads(self.config.threads)
+        try:
+            self._fit(bundle, train_tasks, seed)
+        finally:
+            torch.set_num_threads(previous)
+
+    def _fit(self, bundle: Bundle, train_tasks: np.ndarray, seed: int) -> None:
         cfg = self.config
         t0 = time.perf_counter()
         rng = np.random.default_rng(seed)
@@ -194,6 +204,35 @@ class EmbeddingModel:
         if len(x) == 0:
             return np.zeros(0, dtype=np.int64)
         return self.library[np.argmax(x @ self.library_emb.T, axis=1)].astype(np.int64)
+
+
+def train_to_checkpoint(
+    bundle: Bundle,
+    out_dir: Any,
+    *,
+    variant_name: str = "ours",
+    seed: int = 0,
+    quiet: bool = False,
+    device: str = "auto",
+) -> tuple[EmbeddingModel, Any]:
+    """Fit ``variant_name`` on every task of ``bundle`` and write a checkpoint directory.
+
+    Only the demos the variant learns from are kept (so DTW-MT is computed for them alone);
+    10 % of the tasks are still held out inside the fit for early stopping.
+    """
+    from ml.checkpoint import save_checkpoint
+
+    if variant_name not in VARIANTS:
+        raise ValueError(f"unknown variant {variant_name!r}; known: {', '.join(VARIANTS)}")
+    model = VARIANTS[variant_name]()
+    model.config = replace(model.config, quiet=quiet, device=device)
+    reason = model.unsupported(bundle)
+    if reason:
+        raise ValueError(f"{variant_name}: {reason}")
+    sub = bundle.select_demos(fitdata.source_mask(bundle, model.config.train_sources))
+    tasks = np.unique(sub.demo_task)
+    model.fit(sub, tasks, seed=seed)
+    return model, save_checkpoint(model, sub, out_dir, extra_meta={"seed": seed})
 
 
 def variant(name: str, **changes: Any) -> Callable[[], EmbeddingModel]:

@@ -31,7 +31,7 @@ class TrainConfig:
     rho: float = 0.95
     eps: float = 1e-6
     weight_decay: float = 1e-5
-    batch_size: int = 32
+    batch_size: int = 64
     items_per_task: int = 4  # (task, similar demo) items drawn per task and epoch; 0: all
     sda_epochs: int = 30  # per auto-encoder
     sda_corruption: float = 0.2  # masking-noise probability of the de-noising auto-encoders
@@ -45,6 +45,7 @@ class TrainConfig:
     library: str = "all"  # "all": every training demonstration; "similar": only those in some T_S
     device: str = "auto"  # "auto" (CUDA when present), "cpu", "cuda"
     quiet: bool = False  # no progress bar
+    threads: int = 1  # torch CPU threads during a fit (small matrices: 1 is fastest); 0: default
     net: dict[str, int] = field(default_factory=dict)  # EmbeddingConfig overrides (sizes)
 
     def __post_init__(self) -> None:
