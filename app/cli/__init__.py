@@ -69,3 +69,4 @@ def main() -> None:
 # `import app.cli.<module>` line each (noqa E402, F401), a form import sorting keeps apart.
 import app.cli.data  # noqa: E402, F401
 import app.cli.evaluate  # noqa: E402, F401
+import app.cli.ml  # noqa: E402, F401
