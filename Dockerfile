@@ -6,10 +6,10 @@
 # torch is installed FIRST and pinned, from the CPU wheel index, so that pip never pulls the
 # multi-GB CUDA build that PyPI's default Linux wheel would be; pyproject.toml only states a
 # range (torch>=2.6). Override TORCH_INDEX_URL (e.g. https://download.pytorch.org/whl/cu126)
-# for a GPU image, or set it to https://pypi.org/simple to use pip's default index.
+# for a GPU image, or point it at PyPI's simple index to use pip's default.
 
 # --- stage 1: the web client (TypeScript + three.js, built by Vite into webclient/dist) ------
-FROM node:22-slim AS webclient
+FROM node:20-slim AS webclient
 WORKDIR /build/webclient
 COPY webclient/package.json webclient/package-lock.json ./
 RUN npm ci --no-audit --no-fund --loglevel=error
