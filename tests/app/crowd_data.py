@@ -60,23 +60,20 @@ def tasks_dataset(
     clouds: dict[str, Cloud] = {}
     for i, fold in enumerate(folds):
         okey = f"obj{i}"
-        scene = f"clouds/{okey}.ply"
-        clouds[scene] = Cloud(
-            rng.normal(size=(points, 3)).astype(np.float32) * 0.1,
-            rng.integers(0, 256, size=(points, 3), dtype=np.uint8),
-        )
-        objects.append(ObjectRec(okey, f"machine {i}", "espresso_machine", fold, scene))
         steps = texts[i] if texts is not None else (TEXTS[i % 4], TEXTS[(i + 1) % 4])
+        body = rng.uniform((-0.15, -0.15, 0.0), (0.15, 0.15, 0.45), size=(points, 3))
+        scene_pts = [body]
         for j, text in enumerate(steps, start=1):
             pkey = f"{okey}/p{j}"
             pcloud = f"clouds/{okey}_p{j}.ply"
+            origin = (0.12 * (j - 1) - 0.06, -0.16, 0.3)
+            pts = np.asarray(origin) + rng.normal(size=(max(points // 4, 8), 3)) * 0.015
+            scene_pts.append(pts)
             clouds[pcloud] = Cloud(
-                rng.normal(size=(points, 3)).astype(np.float32) * 0.02,
-                rng.integers(0, 256, size=(points, 3), dtype=np.uint8),
+                pts.astype(np.float32),
+                np.tile(np.array([[200, 60, 40]], dtype=np.uint8), (len(pts), 1)),
             )
-            parts.append(
-                PartRec(pkey, okey, f"part {j}", "knob", pcloud, (0.0, 0.0, 0.3), (0, 0, 0, 1))
-            )
+            parts.append(PartRec(pkey, okey, f"part {j}", "knob", pcloud, origin, (0, 0, 0, 1)))
             ikey = f"{okey}/m/s{j}"
             instructions.append(InstructionRec(ikey, okey, f"{okey}/m", "Manual", j, text, pkey))
             for k, (source, status) in enumerate((demos or {}).get((i, j), [])):
@@ -91,6 +88,10 @@ def tasks_dataset(
                         demo_rows(1000 * i + 10 * j + k),
                     )
                 )
+        scene = f"clouds/{okey}.ply"
+        allpts = np.concatenate(scene_pts).astype(np.float32)
+        clouds[scene] = Cloud(allpts, rng.integers(90, 220, size=(len(allpts), 3), dtype=np.uint8))
+        objects.append(ObjectRec(okey, f"machine {i}", "espresso_machine", fold, scene))
     return Dataset("crowd-tests", objects, parts, instructions, demonstrations, clouds)
 
 
