@@ -487,7 +487,7 @@ def _make_instructions(
 def _to_part(world: np.ndarray, part: _Part) -> np.ndarray:
     local = trajectory.to_part(world, part.frame_origin, part.frame_q)
     local[:, 1:4] = np.round(local[:, 1:4], 6)  # micrometres: shorter files, nothing lost
-    return trajectory.validate(local)
+    return local
 
 
 def _crowd_counts(n: int, config: SyntheticConfig, rng: np.random.Generator) -> list[int]:

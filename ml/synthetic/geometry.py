@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 
 def unit(v: np.ndarray) -> np.ndarray:
@@ -21,8 +20,99 @@ def unit(v: np.ndarray) -> np.ndarray:
 
 
 def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
-    """``(3, 3)`` rotation by ``angle`` rad about ``axis`` (right-hand rule)."""
-    return Rotation.from_rotvec(unit(axis) * float(angle)).as_matrix()
+    """``(3, 3)`` rotation by ``angle`` rad about ``axis`` (right-hand rule; Rodrigues)."""
+    x, y, z = unit(axis)
+    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+
+
+def rotvec_quaternions(rotvec: np.ndarray) -> np.ndarray:
+    """Rotation vectors ``(n, 3)`` (axis * angle, rad) -> x-y-z-w quaternions ``(n, 4)``."""
+    angle = np.linalg.norm(rotvec, axis=1, keepdims=True)
+    half = 0.5 * angle
+    # sin(half)/angle, with its limit 1/2 at zero
+    scale = np.where(angle > 1e-12, np.sin(half) / np.maximum(angle, 1e-300), 0.5)
+    return np.concatenate([rotvec * scale, np.cos(half)], axis=1)
+
+
+def multiply_quaternions(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
+    """Hamilton products ``qa * qb`` of x-y-z-w quaternions ``(n, 4)``."""
+    ax, ay, az, aw = qa.T
+    bx, by, bz, bw = qb.T
+    return np.stack(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ],
+        axis=1,
+    )
+
+
+def matrix_quaternions(rotations: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``(n, 3, 3)`` -> unit x-y-z-w quaternions ``(n, 4)`` with w >= 0.
+
+    Shepperd's method: of the four candidate formulas the one with the largest denominator
+    is used for each matrix, so the result is accurate for every rotation."""
+    r = np.asarray(rotations, dtype=np.float64)
+    m00, m11, m22 = r[:, 0, 0], r[:, 1, 1], r[:, 2, 2]
+    trace = m00 + m11 + m22
+    cand = np.stack([trace, m00, m11, m22], axis=1)
+    pick = np.argmax(cand, axis=1)
+    q = np.empty((len(r), 4))
+    for k in range(4):
+        sel = pick == k
+        if not sel.any():
+            continue
+        m = r[sel]
+        if k == 0:
+            s = 2.0 * np.sqrt(1.0 + trace[sel])
+            q[sel] = np.stack(
+                [
+                    (m[:, 2, 1] - m[:, 1, 2]) / s,
+                    (m[:, 0, 2] - m[:, 2, 0]) / s,
+                    (m[:, 1, 0] - m[:, 0, 1]) / s,
+                    0.25 * s,
+                ],
+                axis=1,
+            )
+        elif k == 1:
+            s = 2.0 * np.sqrt(1.0 + m[:, 0, 0] - m[:, 1, 1] - m[:, 2, 2])
+            q[sel] = np.stack(
+                [
+                    0.25 * s,
+                    (m[:, 0, 1] + m[:, 1, 0]) / s,
+                    (m[:, 0, 2] + m[:, 2, 0]) / s,
+                    (m[:, 2, 1] - m[:, 1, 2]) / s,
+                ],
+                axis=1,
+            )
+        elif k == 2:
+            s = 2.0 * np.sqrt(1.0 + m[:, 1, 1] - m[:, 0, 0] - m[:, 2, 2])
+            q[sel] = np.stack(
+                [
+                    (m[:, 0, 1] + m[:, 1, 0]) / s,
+                    0.25 * s,
+                    (m[:, 1, 2] + m[:, 2, 1]) / s,
+                    (m[:, 0, 2] - m[:, 2, 0]) / s,
+                ],
+                axis=1,
+            )
+        else:
+            s = 2.0 * np.sqrt(1.0 + m[:, 2, 2] - m[:, 0, 0] - m[:, 1, 1])
+            q[sel] = np.stack(
+                [
+                    (m[:, 0, 2] + m[:, 2, 0]) / s,
+                    (m[:, 1, 2] + m[:, 2, 1]) / s,
+                    0.25 * s,
+                    (m[:, 1, 0] - m[:, 0, 1]) / s,
+                ],
+                axis=1,
+            )
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q[q[:, 3] < 0] *= -1.0
+    return q
 
 
 def rot_z(angle: float) -> np.ndarray:
@@ -100,8 +190,3 @@ def gripper_rotation(approach: np.ndarray, fingers: np.ndarray) -> np.ndarray:
         y = perpendicular(x)
     y = unit(y)
     return np.stack([x, y, np.cross(x, y)], axis=1)
-
-
-def quaternion_of(rotation: np.ndarray) -> np.ndarray:
-    """x-y-z-w quaternion ``(4,)`` of a rotation matrix (w >= 0)."""
-    return Rotation.from_matrix(rotation).as_quat(canonical=True)

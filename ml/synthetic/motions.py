@@ -28,7 +28,15 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ml.synthetic.geometry import Joint, gripper_rotation, rotation_about, unit
+from ml.synthetic.geometry import (
+    Joint,
+    gripper_rotation,
+    matrix_quaternions,
+    multiply_quaternions,
+    rotation_about,
+    rotvec_quaternions,
+    unit,
+)
 from ml.synthetic.shapes import GRASP, HOLD, PUSH
 
 OPEN, CLOSED, HOLDING = 0.0, 1.0, 2.0
@@ -83,7 +91,7 @@ class _Rows:
         self.r.append(r)
 
     def array(self) -> np.ndarray:
-        q = Rotation.from_matrix(np.stack(self.r)).as_quat(canonical=True)
+        q = matrix_quaternions(np.stack(self.r))
         return np.column_stack([np.asarray(self.g), np.stack(self.p), q])
 
 
@@ -148,8 +156,9 @@ def build(task: Task, style: Style, rng: np.random.Generator | None = None) -> n
 def _jitter(traj: np.ndarray, sd_t: float, sd_r: float, rng: np.random.Generator) -> np.ndarray:
     out = traj.copy()
     out[:, 1:4] += rng.normal(0.0, sd_t, size=(len(traj), 3))
-    turn = Rotation.from_rotvec(rng.normal(0.0, sd_r, size=(len(traj), 3)))
-    out[:, 4:8] = (turn * Rotation.from_quat(traj[:, 4:8])).as_quat(canonical=True)
+    turn = rotvec_quaternions(rng.normal(0.0, sd_r, size=(len(traj), 3)))
+    q = multiply_quaternions(turn, traj[:, 4:8])
+    out[:, 4:8] = q / np.linalg.norm(q, axis=1, keepdims=True)
     return out
 
 
