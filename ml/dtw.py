@@ -41,7 +41,8 @@ waypoints), the output, and per thread one ``m_A x m_B`` DP buffer for walking t
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -365,6 +366,78 @@ def _pairwise_rect(
             out[i, j] = total / length
 
 
+@njit(cache=True, parallel=True, error_model="numpy")
+def _group_sums(
+    p: np.ndarray, off: np.ndarray, order: np.ndarray, bounds: np.ndarray, maxm: int,
+    kt: float, kr: float, beta: float, tool: bool, out: np.ndarray,
+) -> None:  # fmt: skip
+    """out[i] = sum of DTW-MT from trajectory i to every member of its group (``order`` lists
+    the trajectories group by group, group g at ``order[bounds[g]:bounds[g + 1]]``)."""
+    nopath = np.empty((0, 2), dtype=np.int64)
+    for g in prange(bounds.shape[0] - 1):
+        lo = bounds[g]
+        hi = bounds[g + 1]
+        cost = np.empty((_STRIP, maxm))
+        dmat = np.empty((maxm, maxm))
+        lmat = np.empty((maxm, maxm), dtype=np.int64)
+        for x in range(lo, hi):
+            out[order[x]] = 0.0
+        for x in range(lo, hi):
+            i = order[x]
+            for y in range(x + 1, hi):
+                j = order[y]
+                total, length = _one(
+                    p, off[i], off[i + 1] - off[i], p, off[j], off[j + 1] - off[j],
+                    kt, kr, beta, tool, cost, dmat, lmat, nopath,
+                )  # fmt: skip
+                out[i] += total / length
+                out[j] += total / length
+
+
+@dataclass(frozen=True)
+class Packed:
+    """Trajectories validated once and laid out for the kernel.
+
+    data ``(9, total waypoints)`` float64: rows tx, ty, tz, qx, qy, qz, qw (unit quaternion),
+    w = exp(-gamma ||t||), g; offsets ``(n + 1,)`` int64 (trajectory k is columns
+    ``offsets[k]:offsets[k + 1]``); gamma: the weight decay the rows were made with.
+    Pass it to :func:`pairwise` / :func:`group_means` instead of a list to skip re-validating.
+    """
+
+    data: np.ndarray
+    offsets: np.ndarray
+    gamma: float
+
+    def __len__(self) -> int:
+        return len(self.offsets) - 1
+
+    def take(self, indices: Any) -> Packed:
+        """The trajectories at ``indices`` (in that order, repeats allowed)."""
+        idx = np.asarray(indices, dtype=np.int64).reshape(-1)
+        if len(idx) == 0 or idx.min() < 0 or idx.max() >= len(self):
+            raise ValueError(f"Packed.take: indices must be in [0, {len(self)}) and non-empty")
+        starts = self.offsets[idx]
+        lengths = self.offsets[idx + 1] - starts
+        offsets = np.zeros(len(idx) + 1, dtype=np.int64)
+        np.cumsum(lengths, out=offsets[1:])
+        cols = np.repeat(starts - offsets[:-1], lengths) + np.arange(offsets[-1])
+        return Packed(np.ascontiguousarray(self.data[:, cols]), offsets, self.gamma)
+
+
+def pack(trajs: Sequence[Any], *, params: DTWParams = DEFAULT_PARAMS, name: str = "A") -> Packed:
+    """Validate ``trajs`` (each ``(m, 8)``) and pack them; ValueError names ``name[i]``."""
+    data, offsets = _pack(trajs, params.gamma, name)
+    return Packed(data, offsets, float(params.gamma))
+
+
+def _as_packed(trajs: Sequence[Any] | Packed, params: DTWParams, name: str) -> Packed:
+    if isinstance(trajs, Packed):
+        if trajs.gamma != params.gamma:
+            raise ValueError(f"{name}: packed with gamma={trajs.gamma}, params say {params.gamma}")
+        return trajs
+    return pack(trajs, params=params, name=name)
+
+
 def _pack(trajs: Sequence[Any], gamma: float, name: str) -> tuple[np.ndarray, np.ndarray]:
     """Validate and pack trajectories column-wise: rows tx, ty, tz, qx, qy, qz, qw (unit),
     w = exp(-gamma ||t||), g; shape (9, total waypoints). Offsets (n + 1,) int64."""
@@ -422,8 +495,8 @@ def dtw_mt(
 
 
 def pairwise(
-    A: Sequence[Any],
-    B: Sequence[Any] | None = None,
+    A: Sequence[Any] | Packed,
+    B: Sequence[Any] | Packed | None = None,
     *,
     params: DTWParams = DEFAULT_PARAMS,
     dtype: Any = np.float64,
@@ -432,36 +505,83 @@ def pairwise(
     """All DTW-MT values between the trajectories of ``A`` and of ``B``: ``(len A, len B)``.
 
     With ``B`` None, the symmetric ``(len A, len A)`` matrix with a zero diagonal, each
-    unordered pair computed once. ``dtype`` float64 (default) or float32 for the output;
-    ``threads`` caps numba's worker threads for this call (default: all). Entry (i, j) equals
+    unordered pair computed once. ``A`` / ``B`` are lists of ``(m, 8)`` arrays or
+    :class:`Packed`. ``dtype`` float64 (default) or float32 for the output; ``threads`` caps
+    numba's worker threads for this call (default: all). Entry (i, j) equals
     ``dtw_mt(A[i], B[j])`` exactly.
     """
     out_dtype = np.dtype(dtype)
     if out_dtype not in (np.float32, np.float64):
         raise ValueError(f"pairwise: dtype must be float32 or float64, got {out_dtype}")
     kt, kr, beta, tool = _scales(params)
-    pa, offa = _pack(A, params.gamma, "A")
-    maxa = int(np.diff(offa).max())
+    pa = _as_packed(A, params, "A")
+    pb = None if B is None else _as_packed(B, params, "B")
+    maxa = int(np.diff(pa.offsets).max())
+    with (
+        _threads(threads),
+        numba.parallel_chunksize(_chunk(len(pa) // 2 if pb is None else len(pa))),
+    ):
+        if pb is None:
+            out = np.empty((len(pa), len(pa)), dtype=out_dtype)
+            _pairwise_sym(pa.data, pa.offsets, maxa, kt, kr, beta, tool, out)
+        else:
+            maxb = int(np.diff(pb.offsets).max())
+            out = np.empty((len(pa), len(pb)), dtype=out_dtype)
+            _pairwise_rect(
+                pa.data, pa.offsets, pb.data, pb.offsets, maxa, maxb, kt, kr, beta, tool, out
+            )
+    return out
+
+
+def group_means(
+    A: Sequence[Any] | Packed,
+    groups: Any,
+    *,
+    params: DTWParams = DEFAULT_PARAMS,
+    threads: int | None = None,
+) -> np.ndarray:
+    """Mean DTW-MT of each trajectory to the members of its own group, itself included.
+
+    ``groups (n,)`` non-negative integer labels. Returns ``(n,)`` float64: for trajectory i in
+    group G, ``1/|G| sum_{j in G} DTW-MT(A[i], A[j])`` (the paper's tau* criterion, Section
+    "Label Noise"); 0 for a group of one. Only within-group pairs are computed, in parallel
+    over groups.
+    """
+    pa = _as_packed(A, params, "A")
+    labels = np.asarray(groups)
+    if labels.shape != (len(pa),) or not np.issubdtype(labels.dtype, np.integer):
+        raise ValueError(f"group_means: groups must be ({len(pa)},) integers, got {labels.shape}")
+    if labels.min() < 0:
+        raise ValueError("group_means: group labels must be >= 0")
+    order = np.argsort(labels, kind="stable").astype(np.int64)
+    bounds = np.searchsorted(labels[order], np.arange(int(labels.max()) + 2)).astype(np.int64)
+    kt, kr, beta, tool = _scales(params)
+    sums = np.zeros(len(pa))
+    with _threads(threads), numba.parallel_chunksize(_chunk(len(bounds) - 1)):
+        _group_sums(
+            pa.data, pa.offsets, order, bounds, int(np.diff(pa.offsets).max()),
+            kt, kr, beta, tool, sums,
+        )  # fmt: skip
+    counts = np.bincount(labels)
+    out: np.ndarray = sums / counts[labels]
+    return out
+
+
+def _chunk(tasks: int) -> int:
+    """Rows per dynamically scheduled chunk: about 16 chunks per thread, so that both cores
+    stay busy on a shared machine where a static half-and-half split would wait."""
+    return max(1, tasks // (16 * numba.get_num_threads()))
+
+
+@contextmanager
+def _threads(threads: int | None) -> Iterator[None]:
     previous = numba.get_num_threads()
     if threads is not None:
         limit = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
         if not 1 <= threads <= limit:
-            raise ValueError(f"pairwise: threads must be in 1..{limit}")
+            raise ValueError(f"threads must be in 1..{limit}, got {threads}")
         numba.set_num_threads(threads)
     try:
-        # Dynamic scheduling in chunks of rows (about 16 per thread) keeps both cores busy
-        # when the machine is shared, where a static half-and-half split would wait.
-        tasks = (len(offa) // 2) if B is None else len(offa) - 1
-        chunk = max(1, tasks // (16 * numba.get_num_threads()))
-        with numba.parallel_chunksize(chunk):
-            if B is None:
-                out = np.empty((len(offa) - 1,) * 2, dtype=out_dtype)
-                _pairwise_sym(pa, offa, maxa, kt, kr, beta, tool, out)
-            else:
-                pb, offb = _pack(B, params.gamma, "B")
-                maxb = int(np.diff(offb).max())
-                out = np.empty((len(offa) - 1, len(offb) - 1), dtype=out_dtype)
-                _pairwise_rect(pa, offa, pb, offb, maxa, maxb, kt, kr, beta, tool, out)
+        yield
     finally:
         numba.set_num_threads(previous)
-    return out

@@ -18,9 +18,10 @@ Edge cases (documented choices where the paper is silent):
 * ties in the mean distance: the lowest demonstration index wins.
 
 DTW-MT is applied to the arrays as given: pass smoothed trajectories (``ml.trajectory.smooth``)
-to follow the paper. Memory: per-task matrices of size n_i x n_i, then the
-``(n_tasks, n_demos)`` float32 distances, computed in blocks of ``block`` tasks; nothing of
-size n_demos x n_demos is ever built, so 10,000+ demonstrations are fine.
+to follow the paper. Work and memory: the trajectories are validated and packed once; tau*
+needs only the within-task pairs (``ml.dtw.group_means``, parallel over tasks); then the
+``(n_tasks, n_demos)`` float32 distances are computed in blocks of ``block`` tasks. Nothing
+of size n_demos x n_demos is ever built, so 10,000+ demonstrations are fine.
 
 Default thresholds (see :class:`NoiseConfig`) are on DTW-MT's own scale: one unit is 7.5 mm or
 3.75 degrees of error at the part origin, and the paper's experts judged a transfer with
@@ -37,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from ml.dtw import DEFAULT_PARAMS, DTWParams, pairwise
+from ml.dtw import DEFAULT_PARAMS, DTWParams, Packed, group_means, pack, pairwise
 
 
 @dataclass(frozen=True)
@@ -109,23 +110,22 @@ def best_candidate(
     trajs: Sequence[Any], *, params: DTWParams = DEFAULT_PARAMS
 ) -> tuple[int, np.ndarray]:
     """tau* of one task: (index into ``trajs``, mean DTW-MT of each to all, self included)."""
-    if len(trajs) == 1:
-        return 0, np.zeros(1)
-    mean = pairwise(trajs, params=params).mean(axis=1)
+    mean = group_means(trajs, np.zeros(len(trajs), dtype=np.int64), params=params)
     return int(np.argmin(mean)), mean
 
 
 def handle_noise(
-    trajs: Sequence[Any],
+    trajs: Sequence[Any] | Packed,
     demo_task: Any,
     n_tasks: int,
     config: NoiseConfig = DEFAULT_CONFIG,
 ) -> NoiseSets:
     """Label-noise handling over a pool of demonstrations.
 
-    trajs: the demonstrations, each ``(m_j, 8)`` (smoothed by the caller); demo_task:
-    ``(n_demos,)`` integer task index of each demonstration in ``[0, n_tasks)``.
-    ValueError on mismatched lengths, bad task indices or malformed trajectories.
+    trajs: the demonstrations, each ``(m_j, 8)`` (smoothed by the caller), or them already
+    packed (``ml.dtw.pack``); demo_task: ``(n_demos,)`` integer task index of each
+    demonstration in ``[0, n_tasks)``. ValueError on mismatched lengths, bad task indices or
+    malformed trajectories.
     """
     tasks = np.asarray(demo_task)
     if tasks.ndim != 1 or len(tasks) != len(trajs):
@@ -144,23 +144,19 @@ def handle_noise(
     if tasks.min() < 0 or tasks.max() >= n_tasks:
         raise ValueError(f"handle_noise: demo_task values must lie in [0, {n_tasks})")
 
-    order = np.argsort(tasks, kind="stable")
-    bounds = np.searchsorted(tasks[order], np.arange(n_tasks + 1))
+    packed = trajs if isinstance(trajs, Packed) else pack(trajs, params=config.params, name="trajs")
+    mean = group_means(packed, tasks, params=config.params)
+    # Per task, the demonstration with the smallest mean; ties -> lowest index.
+    ranked = np.lexsort((np.arange(len(tasks)), mean, tasks))
+    first = np.flatnonzero(np.r_[True, np.diff(tasks[ranked]) != 0])
     star = np.full(n_tasks, -1, dtype=np.int64)
-    mean = np.zeros(len(trajs))
-    for i in range(n_tasks):
-        members = order[bounds[i] : bounds[i + 1]]
-        if len(members) == 0:
-            continue
-        k, m = best_candidate([trajs[j] for j in members], params=config.params)
-        star[i] = members[k]
-        mean[members] = m
+    star[tasks[ranked[first]]] = ranked[first]
 
-    dist = np.full((n_tasks, len(trajs)), np.inf, dtype=np.float32)
+    dist = np.full((n_tasks, len(tasks)), np.inf, dtype=np.float32)
     have = np.flatnonzero(star >= 0)
     for start in range(0, len(have), config.block):
         rows = have[start : start + config.block]
         dist[rows] = pairwise(
-            [trajs[star[i]] for i in rows], trajs, params=config.params, dtype=np.float32
+            packed.take(star[rows]), packed, params=config.params, dtype=np.float32
         )
     return NoiseSets(star=star, dist=dist, mean=mean, config=config)

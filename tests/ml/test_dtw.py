@@ -225,3 +225,27 @@ def test_bad_params_and_options():
         dtw.pairwise(one, dtype=np.int32)
     with pytest.raises(ValueError, match="threads"):
         dtw.pairwise(one, threads=0)
+
+
+def test_packed_and_group_means():
+    rng = np.random.default_rng(13)
+    trajs = [rand_traj(rng, int(rng.integers(1, 12))) for _ in range(7)]
+    packed = dtw.pack(trajs)
+    assert len(packed) == 7
+    sub = packed.take([5, 1, 5])
+    np.testing.assert_array_equal(dtw.pairwise(sub), dtw.pairwise([trajs[5], trajs[1], trajs[5]]))
+    np.testing.assert_array_equal(dtw.pairwise(packed, sub), dtw.pairwise(trajs, sub))
+    groups = np.array([2, 0, 2, 2, 0, 5, 2])
+    means = dtw.group_means(packed, groups)
+    full = dtw.pairwise(trajs)
+    for i, g in enumerate(groups):
+        assert means[i] == pytest.approx(full[i, groups == g].mean(), rel=1e-12)
+    assert means[5] == 0.0
+    with pytest.raises(ValueError, match="gamma"):
+        dtw.pairwise(packed, params=DTWParams(gamma=1.0))
+    with pytest.raises(ValueError, match="indices"):
+        packed.take([7])
+    with pytest.raises(ValueError, match="groups"):
+        dtw.group_means(packed, groups[:3])
+    with pytest.raises(ValueError, match=">= 0"):
+        dtw.group_means(packed, groups - 1)

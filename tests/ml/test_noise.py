@@ -107,3 +107,23 @@ def test_bad_config_and_trajectory():
     bad = [np.array([[0, 0.0, 0, 0, 0, 0, 0, 1]]), np.zeros((2, 8))]
     with pytest.raises(ValueError, match="zero-length"):
         handle_noise(bad, np.array([0, 0]), 1)
+
+
+def test_ten_thousand_demonstrations_without_an_n_by_n_matrix():
+    import tracemalloc
+
+    rng = np.random.default_rng(3)
+    n, n_tasks = 10_000, 2_000
+    trajs = [
+        np.column_stack([[0, 1], rng.normal(0, 0.05, (2, 3)), np.tile([0, 0, 0, 1.0], (2, 1))])
+        for _ in range(n)
+    ]
+    tasks = np.repeat(np.arange(n_tasks), n // n_tasks)
+    tracemalloc.start()
+    sets = handle_noise(trajs, tasks, n_tasks)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert sets.dist.shape == (n_tasks, n) and np.all(sets.star >= 0)
+    assert np.all(tasks[sets.star] == np.arange(n_tasks))
+    # The float32 result is 80 MB; an N x N float64 matrix would be 800 MB.
+    assert peak < 300 * 2**20, peak
