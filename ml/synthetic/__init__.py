@@ -6,6 +6,7 @@ matches the paper's counts (116 objects, 249 parts, 250 instructions, 1,225 crow
 demonstrations). Both return an :class:`ml.dataset.Dataset`.
 """
 
-from ml.synthetic.generator import SyntheticConfig, generate, generate_from, paper_sized
+from ml.synthetic.config import SyntheticConfig
+from ml.synthetic.generator import generate, generate_from, paper_sized
 
 __all__ = ["SyntheticConfig", "generate", "generate_from", "paper_sized"]

@@ -18,92 +18,22 @@ counts; the crowd draws from ``default_rng([seed, 2])``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from datetime import UTC, datetime, timedelta
-
 import numpy as np
 import trimesh
-from scipy.spatial.transform import Rotation
 
-from ml import trajectory
-from ml.dataset import (
-    Articulation,
-    Cloud,
-    Dataset,
-    DemonstrationRec,
-    InstructionRec,
-    ObjectRec,
-    PartRec,
-    canonical_quaternion,
-)
+from ml.dataset import Articulation, Cloud, Dataset, ObjectRec, PartRec, canonical_quaternion
 from ml.frames import part_frame
-from ml.synthetic import crowd, manuals, motions, scan
-from ml.synthetic.geometry import Pose, rot_z, rotation_about, unit
+from ml.synthetic import scan
+from ml.synthetic.built import BuiltObject, BuiltPart
+from ml.synthetic.config import SyntheticConfig
+from ml.synthetic.demonstrations import make_demonstrations
+from ml.synthetic.geometry import Pose, rot_z, rotation_about
+from ml.synthetic.instructions import make_instructions
 from ml.synthetic.objects import BY_KEY, CATEGORIES, COVERAGE_FIRST, Category, Slot, face_frame
-from ml.synthetic.shapes import HOLD, PartShape, build
+from ml.synthetic.shapes import build
 
 GENERATOR_VERSION = "1"
 _Y_UP = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0], [0, -1.0, 0, 0], [0, 0, 0, 1.0]])
-_EPOCH = datetime(2026, 1, 5, 9, 0, 0, tzinfo=UTC)
-
-
-@dataclass(frozen=True)
-class SyntheticConfig:
-    """What :func:`generate` makes (counts, sizes in points, probabilities in 0..1)."""
-
-    n_objects: int = 40
-    seed: int = 0
-    noise_fraction: float = 1 / 3  # share of crowd demonstrations that are noisy (exact)
-    crowd_per_instruction: tuple[int, int] = (3, 8)  # inclusive range per instruction
-    folds: int = 5  # cross-validation folds, split by object
-    points_per_part: int = 800  # points of a medium part (~60 cm^2 of surface)
-    scene_points: int = 40_000  # points of each object's scene cloud
-    n_parts: int | None = None  # exact total of parts (default: random per category)
-    n_instructions: int | None = None  # exact total of instructions
-    n_crowd: int | None = None  # exact total of crowd demonstrations
-    n_workers: int | None = None  # crowd workers (default: one per ~17 demonstrations)
-    second_instruction: float = 0.15  # chance that a part gets a second, different action
-    meshes: bool = True  # a .glb mesh for every articulated part
-
-    def __post_init__(self) -> None:
-        lo, hi = self.crowd_per_instruction
-        if self.n_objects < 1:
-            raise ValueError("n_objects must be >= 1")
-        if not 0 <= lo <= hi:
-            raise ValueError("crowd_per_instruction must be (lo, hi) with 0 <= lo <= hi")
-        if not 0.0 <= self.noise_fraction <= 1.0:
-            raise ValueError("noise_fraction must lie in 0..1")
-        if self.folds < 1 or self.points_per_part < 20 or self.scene_points < 100:
-            raise ValueError("folds >= 1, points_per_part >= 20 and scene_points >= 100")
-
-
-@dataclass
-class _Part:
-    rec: PartRec
-    shape: PartShape
-    slot: Slot
-    mount: Pose  # mount frame -> world
-    cloud: Cloud  # the scanned part (world)
-    frame_origin: np.ndarray
-    frame_q: np.ndarray
-    mesh_world: trimesh.Trimesh
-
-
-@dataclass
-class _Object:
-    rec: ObjectRec
-    category: Category
-    cloud: Cloud | None = None  # scene cloud (world)
-    parts: list[_Part] = field(default_factory=list)
-
-
-@dataclass
-class _Instruction:
-    rec: InstructionRec
-    part: _Part
-    action_index: int
-    task: motions.Task
-    object_index: int
 
 
 def generate(
@@ -152,7 +82,7 @@ def generate_from(config: SyntheticConfig) -> Dataset:
     counts = _plan_part_counts(categories, config.n_parts, plan)
     objects = [_make_object(i, BY_KEY[key], counts[i], config) for i, key in enumerate(categories)]
     _assign_folds(objects, config.folds, plan)
-    instructions = _make_instructions(objects, config, plan)
+    instructions = make_instructions(objects, config, plan)
     ds = Dataset(
         name=f"synthetic-s{config.seed}-n{config.n_objects}",
         objects=[o.rec for o in objects],
@@ -179,7 +109,7 @@ def generate_from(config: SyntheticConfig) -> Dataset:
                 mesh.apply_transform(_Y_UP)
                 p.rec.mesh = f"meshes/{_stem(p.rec.id)}.glb"
                 ds.meshes[p.rec.mesh] = mesh.export(file_type="glb")
-    ds.demonstrations = _make_demonstrations(instructions, objects, config)
+    ds.demonstrations = make_demonstrations(instructions, objects, config)
     return ds
 
 
@@ -223,9 +153,9 @@ def _plan_part_counts(
     return counts
 
 
-def _assign_folds(objects: list[_Object], folds: int, rng: np.random.Generator) -> None:
+def _assign_folds(objects: list[BuiltObject], folds: int, rng: np.random.Generator) -> None:
     """Folds by object, stratified by category: each category is spread over the folds."""
-    by_cat: dict[str, list[_Object]] = {}
+    by_cat: dict[str, list[BuiltObject]] = {}
     for o in objects:
         by_cat.setdefault(o.category.key, []).append(o)
     k = int(rng.integers(folds))
@@ -253,7 +183,7 @@ def _choose_slots(cat: Category, count: int, rng: np.random.Generator) -> list[t
     return sorted(chosen, key=lambda sk: (cat.slots.index(sk[0]), sk[1]))
 
 
-def _make_object(index: int, cat: Category, n_parts: int, config: SyntheticConfig) -> _Object:
+def _make_object(index: int, cat: Category, n_parts: int, config: SyntheticConfig) -> BuiltObject:
     rng = np.random.default_rng([config.seed, 1, index])  # geometry and names
     scan_rng = np.random.default_rng([config.seed, 3, index])  # sensor noise only
     oid = f"obj{index + 1:03d}"
@@ -268,7 +198,7 @@ def _make_object(index: int, cat: Category, n_parts: int, config: SyntheticConfi
     body.apply_transform(pose.matrix())
     color = np.asarray(cat.colors[int(rng.integers(len(cat.colors)))])
     number = index + 1
-    obj = _Object(
+    obj = BuiltObject(
         ObjectRec(
             id=oid,
             name=f"{cat.display} {number}",
@@ -298,7 +228,7 @@ def _make_object(index: int, cat: Category, n_parts: int, config: SyntheticConfi
 
 
 def _make_part(
-    obj: _Object,
+    obj: BuiltObject,
     k: int,
     slot: Slot,
     copy: int,
@@ -308,7 +238,7 @@ def _make_part(
     rng: np.random.Generator,
     scan_rng: np.random.Generator,
     config: SyntheticConfig,
-) -> _Part:
+) -> BuiltPart:
     mount_kind = "top" if slot.face == "top" else "front"
     shape = build(slot.family, slot.variant, mount_kind, rng)
     if slot.repeat > 1:
@@ -354,7 +284,7 @@ def _make_part(
         articulation=articulation,
         meta={"family": shape.family, "variant": shape.variant, "face": slot.face},
     )
-    return _Part(rec, shape, slot, mount, cloud, frame.origin, frame.q, mesh_world)
+    return BuiltPart(rec, shape, slot, mount, cloud, frame.origin, frame.q, mesh_world)
 
 
 def _scene(
@@ -376,223 +306,3 @@ def _scene(
     points = np.concatenate([body.points[idx], *chunks_p]) if chunks_p else body.points[idx]
     colors = np.concatenate([body.colors[idx], *chunks_c]) if chunks_c else body.colors[idx]
     return Cloud(points.astype(np.float32), colors.astype(np.uint8))
-
-
-# ---------------------------------------------------------------------------------------------
-# Instructions and manuals.
-
-
-def _task(part: _Part, action_index: int) -> motions.Task:
-    shape, mount = part.shape, part.mount
-    action = shape.actions[action_index]
-    point = (
-        action.target if action.program == HOLD and action.target is not None else shape.grasp.point
-    )
-    approach = unit(mount.vector(shape.grasp.approach))
-    fingers = unit(mount.vector(shape.grasp.fingers))
-    if shape.roll_free:  # symmetric part: roll the hand to the part frame's x (or y)
-        frame = Rotation.from_quat(part.frame_q).as_matrix()
-        x = frame[:, 0] if abs(frame[:, 0] @ approach) < 0.9 else frame[:, 1]
-        fingers = unit(x - (x @ approach) * approach)
-    return motions.Task(
-        program=action.program,
-        joint=shape.joint.transformed(mount),
-        amount=action.amount,
-        point=mount.point(point),
-        approach=approach,
-        fingers=fingers,
-        up=np.array([0.0, 0.0, 1.0]),
-        side=unit(mount.vector(np.array([1.0, 0.0, 0.0]))),
-    )
-
-
-def _make_instructions(
-    objects: list[_Object], config: SyntheticConfig, rng: np.random.Generator
-) -> list[_Instruction]:
-    # Which (part, action) pairs become instructions.
-    pairs: list[tuple[int, _Part, int]] = []
-    for oi, o in enumerate(objects):
-        for p in o.parts:
-            n_actions = len(p.shape.actions)  # the first action is the usual one (flush down)
-            first = rng.random() < 0.7 or n_actions == 1
-            pairs.append((oi, p, 0 if first else int(rng.integers(1, n_actions))))
-    if config.n_instructions is None:
-        extra = [
-            (oi, p, a)
-            for oi, p, a in pairs
-            if len(p.shape.actions) > 1 and rng.random() < config.second_instruction
-        ]
-        pairs += [(oi, p, 1 - a) for oi, p, a in extra]
-    else:
-        target = config.n_instructions
-        if target < len(objects):
-            raise ValueError("n_instructions must be at least n_objects")
-        while len(pairs) > target:  # drop instructions of parts on objects with several
-            counts: dict[int, int] = {}
-            for oi, _, _ in pairs:
-                counts[oi] = counts.get(oi, 0) + 1
-            victims = [k for k, (oi, _, _) in enumerate(pairs) if counts[oi] > 1]
-            pairs.pop(int(rng.choice(victims)))
-        base = list(pairs)
-        while len(pairs) < target:
-            multi = [(oi, p, a) for oi, p, a in base if len(p.shape.actions) > 1]
-            oi, p, a = (multi or base)[int(rng.integers(len(multi or base)))]
-            pairs.append((oi, p, (a + 1) % len(p.shape.actions)))
-    by_object: dict[int, list[tuple[_Part, int]]] = {}
-    for oi, p, a in pairs:
-        by_object.setdefault(oi, []).append((p, a))
-    out: list[_Instruction] = []
-    for oi, o in enumerate(objects):
-        items = by_object.get(oi, [])
-        items.sort(key=lambda pa: (int(pa[0].rec.id.rsplit("p", 1)[1]), pa[1]))
-        order = rng.permutation(len(items))
-        items = [items[int(j)] for j in order]
-        used: set[str] = set()
-        m = 0
-        pos = 0
-        while pos < len(items):
-            size = int(rng.choice([1, 2, 3], p=[0.3, 0.4, 0.3]))
-            chunk = items[pos : pos + size]
-            pos += size
-            m += 1
-            title = manuals.manual_title(o.category.manuals, used, rng)
-            used.add(title)
-            for step, (p, a) in enumerate(chunk, start=1):
-                action = p.shape.actions[a]
-                text = manuals.instruction_text(
-                    p.shape.family,
-                    p.shape.variant,
-                    action.key,
-                    p.rec.name,
-                    p.slot.purposes.get(action.key, ()),
-                    rng,
-                )
-                rec = InstructionRec(
-                    id=f"{o.rec.id}/m{m}/s{step}",
-                    object=o.rec.id,
-                    manual=f"{o.rec.id}/m{m}",
-                    manual_title=title,
-                    step=step,
-                    text=text,
-                    part=p.rec.id,
-                )
-                out.append(_Instruction(rec, p, a, _task(p, a), oi))
-    return out
-
-
-# ---------------------------------------------------------------------------------------------
-# Demonstrations.
-
-
-def _to_part(world: np.ndarray, part: _Part) -> np.ndarray:
-    local = trajectory.to_part(world, part.frame_origin, part.frame_q)
-    local[:, 1:4] = np.round(local[:, 1:4], 6)  # micrometres: shorter files, nothing lost
-    return local
-
-
-def _crowd_counts(n: int, config: SyntheticConfig, rng: np.random.Generator) -> list[int]:
-    lo, hi = config.crowd_per_instruction
-    counts = [int(c) for c in rng.integers(lo, hi + 1, size=n)]
-    if config.n_crowd is None:
-        return counts
-    if not lo * n <= config.n_crowd <= hi * n:
-        raise ValueError(f"n_crowd={config.n_crowd} does not fit {n} instructions x {lo}..{hi}")
-    while sum(counts) < config.n_crowd:
-        i = int(rng.choice([k for k in range(n) if counts[k] < hi]))
-        counts[i] += 1
-    while sum(counts) > config.n_crowd:
-        i = int(rng.choice([k for k in range(n) if counts[k] > lo]))
-        counts[i] -= 1
-    return counts
-
-
-def _make_demonstrations(
-    instructions: list[_Instruction], objects: list[_Object], config: SyntheticConfig
-) -> list[DemonstrationRec]:
-    rng = np.random.default_rng([config.seed, 2])
-    counts = _crowd_counts(len(instructions), config, rng)
-    total = sum(counts)
-    n_workers = config.n_workers or max(3, round(total / 17))
-    propensity = rng.beta(1.0, 2.2, size=n_workers)  # how careless each worker is
-    activity = rng.lognormal(0.0, 0.7, size=n_workers)
-    workers = rng.choice(n_workers, size=total, p=activity / activity.sum())
-    n_noisy = round(config.noise_fraction * total)
-    noisy = np.zeros(total, dtype=bool)
-    if n_noisy:
-        weight = propensity[workers] + 0.02
-        noisy[rng.choice(total, size=n_noisy, replace=False, p=weight / weight.sum())] = True
-    experts = [_to_part(motions.build(ins.task, motions.EXPERT), ins.part) for ins in instructions]
-    folds_of = [objects[ins.object_index].rec.fold for ins in instructions]
-    demos: list[DemonstrationRec] = []
-    clock = 0
-    c = 0
-
-    def stamp() -> str:
-        nonlocal clock
-        clock += 1
-        return (_EPOCH + timedelta(seconds=53 * clock)).strftime("%Y-%m-%dT%H:%M:%SZ")
-
-    for i, ins in enumerate(instructions):
-        demos.append(
-            DemonstrationRec(
-                id=f"d{len(demos) + 1:06d}",
-                instruction=ins.rec.id,
-                source="expert",
-                worker=None,
-                status="accepted",
-                created=stamp(),
-                waypoints=experts[i],
-                meta={"noise": None, "task": _task_key(ins)},
-            )
-        )
-        for _ in range(counts[i]):
-            kind = str(rng.choice(crowd.NOISE_KINDS, p=crowd.NOISE_WEIGHTS)) if noisy[c] else None
-            meta: dict[str, object] = {"noise": kind, "task": _task_key(ins)}
-            if kind is None:
-                world = motions.build(ins.task, crowd.good_style(rng), rng)
-                waypoints = _to_part(world, ins.part)
-            elif kind == "seed_unedited":
-                j = _seed_source(i, instructions, folds_of, rng)
-                waypoints = experts[j].copy()
-                meta["seed_from"] = instructions[j].rec.id
-            elif kind == "random_waypoints":
-                waypoints = trajectory.validate(motions.random_waypoints(np.zeros(3), rng))
-            else:
-                world = motions.build(ins.task, crowd.noisy_style(kind, ins.task, rng), rng)
-                waypoints = _to_part(world, ins.part)
-            demos.append(
-                DemonstrationRec(
-                    id=f"d{len(demos) + 1:06d}",
-                    instruction=ins.rec.id,
-                    source="crowd",
-                    worker=f"w{int(workers[c]) + 1:03d}",
-                    status="accepted",
-                    created=stamp(),
-                    waypoints=waypoints,
-                    meta=meta,
-                )
-            )
-            c += 1
-    return demos
-
-
-def _task_key(ins: _Instruction) -> str:
-    """``family/variant/action``: what the instruction asks for (e.g. ``knob/top/cw``)."""
-    shape = ins.part.shape
-    return f"{shape.family}/{shape.variant}/{shape.actions[ins.action_index].key}"
-
-
-def _seed_source(
-    i: int, instructions: list[_Instruction], folds_of: list[int], rng: np.random.Generator
-) -> int:
-    """A seed comes from another object in the same fold (the paper never seeds across folds
-    so that cross-validation stays valid), or from any other object if the fold has none."""
-    me = instructions[i]
-    same_fold = [
-        j
-        for j, other in enumerate(instructions)
-        if other.object_index != me.object_index and folds_of[j] == folds_of[i]
-    ]
-    pool = same_fold or [j for j, o in enumerate(instructions) if o.object_index != me.object_index]
-    pool = pool or [j for j in range(len(instructions)) if j != i] or [i]
-    return int(pool[int(rng.integers(len(pool)))])
