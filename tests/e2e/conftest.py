@@ -17,7 +17,7 @@ from typing import Any
 
 import pytest
 
-from tests.app.crowd_data import crowd_settings, load, tasks_dataset
+from tests.app.crowd_data import crowd_settings, load
 
 REPO = Path(__file__).resolve().parents[2]
 CHROMIUM = Path(os.environ.get("ROBOBARISTA_CHROMIUM", "/usr/bin/chromium"))
@@ -89,14 +89,13 @@ class CrowdServer:
 
 @pytest.fixture
 def crowd_server(db: Any, serve_app: Callable[[Any], str]) -> CrowdServer:
-    """A real uvicorn serving the platform on ``db``: three objects of one fold, two
-    instructions each, demonstrations to seed from; sessions of one assignment."""
+    """A real uvicorn serving the platform on ``db`` with a small generated dataset
+    (ml.synthetic: three objects of one fold, expert and crowd demonstrations to seed from);
+    sessions of one assignment."""
     from app.main import create_app
+    from ml.synthetic import generate
 
-    demos = {
-        (i, j): [("expert", "accepted"), ("crowd", "pending")] for i in range(3) for j in (1, 2)
-    }
-    load(db, tasks_dataset([0, 0, 0], demos=demos, points=4000))
+    load(db, generate(3, seed=3, folds=1, scene_points=20_000, points_per_part=400))
     app = create_app(db.settings())
     app.state.crowd_settings = crowd_settings(
         crowd_session_size=1,

@@ -104,12 +104,12 @@ def test_prolific_worker_full_session(crowd_server: Any, page: Any, shot: Any) -
     page.click("[data-testid=submit]")
     wait_ready(page, "assignment")
 
-    # the assignment: pick the second instruction
+    # the assignment: pick the last instruction of the manual
     items = page.locator("[data-testid^=instruction-]")
-    assert items.count() == 2
-    second = items.nth(1).get_attribute("data-testid")
-    ins_id = int(second.rsplit("-", 1)[1])
-    items.nth(1).click()
+    assert items.count() >= 1
+    last = items.nth(items.count() - 1)
+    ins_id = int(last.get_attribute("data-testid").rsplit("-", 1)[1])
+    last.click()
     wait_shows(page, seed_of(page, token, ins_id))
     assert hook(page, "instructionId") == ins_id
     assert "from" in page.locator("[data-testid=seed-source]").inner_text()
@@ -170,7 +170,7 @@ def test_prolific_worker_full_session(crowd_server: Any, page: Any, shot: Any) -
             select(Demonstration).where(
                 Demonstration.instruction_id == ins_id,
                 Demonstration.source == "crowd",
-                Demonstration.worker_id.is_not(None),
+                Demonstration.assignment_id.is_not(None),
             )
         ).all()
         assert len(mine) == 1
@@ -178,11 +178,17 @@ def test_prolific_worker_full_session(crowd_server: Any, page: Any, shot: Any) -
         assert np.allclose(np.array(mine[0].waypoints), er, atol=1e-9)
         assert mine[0].status == "pending" and mine[0].submission_key == seen[0]
 
-    # the other instruction as seeded, then finish: the Prolific hand-off
-    page.wait_for_function(f"() => {HOOK}.instructionId !== {ins_id}")
-    wait_shows(page, seed_of(page, token, hook(page, "instructionId")))
-    page.click("[data-testid=submit]")
-    page.wait_for_selector("[data-testid=next-assignment]", state="visible")
+    # the other instructions as seeded, then finish: the Prolific hand-off
+    next_button = page.locator("[data-testid=next-assignment]")
+    for _ in range(items.count() - 1):
+        page.wait_for_function(f"() => {HOOK}.instructionId !== {ins_id}")
+        current = hook(page, "instructionId")
+        wait_shows(page, seed_of(page, token, current))
+        done = hook(page, "lastDemonstrationId")
+        page.click("[data-testid=submit]")
+        page.wait_for_function(f"() => {HOOK}.lastDemonstrationId !== {done}")
+        ins_id = current
+    next_button.wait_for(state="visible")
     page.click("[data-testid=next-assignment]")
     page.wait_for_selector("[data-testid=completion]")
     assert page.locator("[data-testid=completion-code]").inner_text() == "E2ECODE"
@@ -236,5 +242,5 @@ def test_preview_cannot_submit(crowd_server: Any, page: Any, shot: Any) -> None:
     shot(page, "05-preview")
     with crowd_server.db.session() as s:
         assert not s.scalars(
-            select(Demonstration).where(Demonstration.worker_id.is_not(None))
+            select(Demonstration).where(Demonstration.assignment_id.is_not(None))
         ).all()
