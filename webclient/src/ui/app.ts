@@ -303,7 +303,14 @@ export class App {
       const badge = ins.submitted ? h("span.badge.done", {}, "✓ submitted") : local || this.serverDrafts.has(String(ins.id)) ? h("span.badge.draft", {}, "draft") : null;
       return h(
         `li.instruction${active ? ".active" : ""}${ins.submitted ? ".submitted" : ""}`,
-        { testid: `instruction-${ins.id}`, tabindex: 0, role: "button", "aria-pressed": active ? "true" : "false", onclick: () => void this.selectInstruction(ins.id) },
+        {
+          testid: `instruction-${ins.id}`,
+          tabindex: 0,
+          role: "button",
+          "aria-pressed": active ? "true" : "false",
+          onclick: () => void this.selectInstruction(ins.id),
+          onkeydown: (ev: Event) => (ev as KeyboardEvent).key === "Enter" && void this.selectInstruction(ins.id),
+        },
         h("span.step", {}, String(ins.step)),
         h("span.text", {}, ins.text),
         badge,
@@ -332,7 +339,7 @@ export class App {
       if (this.instruction !== ins) return;
       this.partPoints = c.positions;
       this.viewer.setHighlight(c.positions);
-      this.viewer.focus(centroid(c.positions));
+      this.viewer.framePart(centroid(c.positions));
       if (part.mesh_url && part.articulation) {
         void this.api
           .bytes(part.mesh_url)

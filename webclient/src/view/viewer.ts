@@ -76,11 +76,11 @@ export class Viewer {
     this.move = new TransformControls(this.camera, this.renderer.domElement);
     this.move.setMode("translate");
     this.move.setSpace("local");
-    this.move.setSize(0.9);
+    this.move.setSize(0.75);
     this.turn = new TransformControls(this.camera, this.renderer.domElement);
     this.turn.setMode("rotate");
     this.turn.setSpace("local");
-    this.turn.setSize(1.35);
+    this.turn.setSize(1.1);
     this.turn.showE = false;
     for (const [tc, other] of [
       [this.move, this.turn],
@@ -166,7 +166,9 @@ export class Viewer {
     const grid = this.scene.getObjectByName("grid");
     const box = (geo.computeBoundingBox(), geo.boundingBox!);
     if (grid) grid.position.set(center.x, center.y, box.min.z);
-    this.home = { target: center.clone(), position: center.clone().add(new THREE.Vector3(-1.2 * r, -1.9 * r, 1.1 * r)) };
+    this.sceneCenter = center.clone();
+    this.sceneRadius = r;
+    this.setHome(new THREE.Vector3(-0.55, -0.85, 0.0), center);
     this.resetView();
   }
 
@@ -177,13 +179,28 @@ export class Viewer {
     this.requestRender();
   }
 
-  /** Look at a point without changing the viewing direction. */
-  focus(p: readonly number[]): void {
-    const d = this.camera.position.clone().sub(this.orbit.target);
-    this.orbit.target.set(p[0], p[1], p[2]);
-    this.camera.position.copy(this.orbit.target).add(d);
-    this.orbit.update();
-    this.requestRender();
+  private sceneCenter = new THREE.Vector3();
+  private sceneRadius = 0.5;
+
+  /** Home view: looking at `target` from horizontal direction `dir`, 30 degrees above, far enough to see the whole scene. */
+  private setHome(dir: THREE.Vector3, target: THREE.Vector3): void {
+    const d = dir.clone().setZ(0);
+    if (d.lengthSq() < 1e-12) d.set(-0.55, -0.85, 0);
+    d.normalize().multiplyScalar(Math.cos(Math.PI / 6)).setZ(Math.sin(Math.PI / 6));
+    const dist = (1.15 * this.sceneRadius) / Math.sin((this.camera.fov * Math.PI) / 360);
+    this.home = { target: target.clone(), position: target.clone().add(d.multiplyScalar(dist)) };
+  }
+
+  /**
+   * Frame a part: look from the side of the object the part is on (so a knob on the back is
+   * not hidden behind the body), aiming between the object's centre and the part. This
+   * becomes the view that "reset view" returns to.
+   */
+  framePart(p: readonly number[]): void {
+    const part = new THREE.Vector3(p[0], p[1], p[2]);
+    const target = this.sceneCenter.clone().lerp(part, 0.6);
+    this.setHome(part.clone().sub(this.sceneCenter), target);
+    this.resetView();
   }
 
   /** The selected part drawn in the accent colour (null clears it). */
