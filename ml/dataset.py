@@ -238,7 +238,8 @@ def _meta(value: Any, where: Where, what: str) -> dict[str, Any]:
 
 
 def check_timestamp(value: Any, where: Where, what: str) -> str:
-    text = _str(value, where, what)
+    """``value`` if it is an ISO 8601 time (``Z`` allowed), else DatasetError."""
+    text = str(_str(value, where, what))
     try:
         datetime.fromisoformat(text.replace("Z", "+00:00"))
     except ValueError:
@@ -248,7 +249,7 @@ def check_timestamp(value: Any, where: Where, what: str) -> str:
 
 def check_relative_path(rel: Any, where: Where, what: str) -> str:
     """Check that ``rel`` is a relative POSIX path with no ``..``; return it unchanged."""
-    text = _str(rel, where, what)
+    text = str(_str(rel, where, what))
     if "\\" in text or text.startswith("/") or (len(text) > 1 and text[1] == ":"):
         raise where.error(f"{what} {text!r} must be a relative path using '/'")
     parts = PurePosixPath(text).parts

@@ -585,7 +585,7 @@ def _created(value: Any, where: Where) -> str:
     if isinstance(value, datetime):
         if value.tzinfo is not None:
             value = value.astimezone(UTC).replace(tzinfo=None)
-        return value.strftime("%Y-%m-%dT%H:%M:%SZ")
+        return str(value.strftime("%Y-%m-%dT%H:%M:%SZ"))
     if isinstance(value, date):
         return f"{value.isoformat()}T00:00:00Z"
     return check_timestamp(value, where, "created")
@@ -594,6 +594,7 @@ def _created(value: Any, where: Where) -> str:
 def _plain(meta: dict[str, Any], where: Where) -> dict[str, Any]:
     """YAML may give dates and other non-JSON values; keep only what strict JSON can hold."""
     try:
-        return json.loads(json.dumps(meta, allow_nan=False, default=str))
+        plain: dict[str, Any] = json.loads(json.dumps(meta, allow_nan=False, default=str))
+        return plain
     except ValueError as exc:
         raise where.error(f"entry has a value JSON cannot hold: {exc}") from None

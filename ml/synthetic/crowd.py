@@ -45,8 +45,8 @@ def good_style(rng: np.random.Generator) -> Style:
         retreat=0.0 if rng.random() < 0.2 else float(rng.uniform(0.04, 0.15)),
         steps=steps,
         amount_scale=float(rng.uniform(0.75, 1.15)),
-        offset=tuple(rng.normal(0.0, 0.004, 3).tolist()),  # type: ignore[arg-type]
-        tilt=tuple(rng.normal(0.0, np.radians(4.0), 3).tolist()),  # type: ignore[arg-type]
+        offset=tuple(rng.normal(0.0, 0.004, 3).tolist()),
+        tilt=tuple(rng.normal(0.0, np.radians(4.0), 3).tolist()),
         close_on_arrival=bool(rng.random() < 0.3),
         dwell=int(rng.integers(0, n_way)) if rng.random() < 0.2 else -1,
         jitter_t=0.003,

@@ -72,7 +72,7 @@ def paper_sized(seed: int = 0, **options: object) -> Dataset:
         "n_workers": 71,
     }
     defaults.update(options)
-    return generate(116, seed=seed, **defaults)
+    return generate(116, seed=seed, **defaults)  # type: ignore[arg-type]
 
 
 def generate_from(config: SyntheticConfig) -> Dataset:
@@ -108,7 +108,9 @@ def generate_from(config: SyntheticConfig) -> Dataset:
                 mesh = p.mesh_world.copy()
                 mesh.apply_transform(_Y_UP)
                 p.rec.mesh = f"meshes/{_stem(p.rec.id)}.glb"
-                ds.meshes[p.rec.mesh] = mesh.export(file_type="glb")
+                glb = mesh.export(file_type="glb")
+                assert isinstance(glb, bytes)
+                ds.meshes[p.rec.mesh] = glb
     ds.demonstrations = make_demonstrations(instructions, objects, config)
     return ds
 

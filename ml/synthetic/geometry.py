@@ -15,15 +15,17 @@ import numpy as np
 
 def unit(v: np.ndarray) -> np.ndarray:
     """``v / |v|`` for a non-zero ``(3,)`` vector."""
-    v = np.asarray(v, dtype=np.float64)
-    return v / np.linalg.norm(v)
+    arr = np.asarray(v, dtype=np.float64)
+    out: np.ndarray = arr / np.linalg.norm(arr)
+    return out
 
 
 def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
     """``(3, 3)`` rotation by ``angle`` rad about ``axis`` (right-hand rule; Rodrigues)."""
     x, y, z = unit(axis)
     k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+    out: np.ndarray = np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+    return out
 
 
 def rotvec_quaternions(rotvec: np.ndarray) -> np.ndarray:
@@ -139,11 +141,13 @@ class Pose:
 
     def point(self, p: np.ndarray) -> np.ndarray:
         """Transform points ``(..., 3)``."""
-        return np.asarray(p) @ self.R.T + self.t
+        out: np.ndarray = np.asarray(p) @ self.R.T + self.t
+        return out
 
     def vector(self, v: np.ndarray) -> np.ndarray:
         """Rotate directions ``(..., 3)``."""
-        return np.asarray(v) @ self.R.T
+        out: np.ndarray = np.asarray(v) @ self.R.T
+        return out
 
     def then(self, parent: Pose) -> Pose:
         """This pose expressed in ``parent``'s parent: ``parent ∘ self``."""

@@ -78,23 +78,29 @@ class PartShape:
 
 
 def _cyl(radius: float, a: np.ndarray, b: np.ndarray) -> trimesh.Trimesh:
-    return trimesh.creation.cylinder(radius=radius, segment=np.stack([a, b]), sections=_SECTIONS)
+    mesh: trimesh.Trimesh = trimesh.creation.cylinder(
+        radius=radius, segment=np.stack([a, b]), sections=_SECTIONS
+    )
+    return mesh
 
 
 def _box(extents: tuple[float, float, float], centre: np.ndarray) -> trimesh.Trimesh:
     tf = np.eye(4)
     tf[:3, 3] = centre
-    return trimesh.creation.box(extents=extents, transform=tf)
+    mesh: trimesh.Trimesh = trimesh.creation.box(extents=extents, transform=tf)
+    return mesh
 
 
 def _ball(radius: float, centre: np.ndarray) -> trimesh.Trimesh:
-    m = trimesh.creation.icosphere(subdivisions=1, radius=radius)
-    m.apply_translation(centre)
-    return m
+    mesh: trimesh.Trimesh = trimesh.creation.icosphere(subdivisions=1, radius=radius)
+    mesh.apply_translation(centre)
+    return mesh
 
 
 def _join(*meshes: trimesh.Trimesh) -> trimesh.Trimesh:
-    return trimesh.util.concatenate(list(meshes))
+    mesh = trimesh.util.concatenate(list(meshes))
+    assert isinstance(mesh, trimesh.Trimesh)
+    return mesh
 
 
 def _u(rng: np.random.Generator, lo: float, hi: float) -> float:
@@ -125,7 +131,8 @@ def knob(rng: np.random.Generator, mount: str) -> PartShape:
     h = _u(rng, 0.35, 0.6) * 2 * r
     fin = _box((2 * r * 0.95, 0.005, 0.008), np.array([0, 0, h + 0.004]))
     mesh = _join(_cyl(r, np.zeros(3), E3 * h), fin)
-    mesh.apply_scale([_u(rng, 1.25, 1.45), 1.0, 1.0])
+    stretch = np.diag([_u(rng, 1.25, 1.45), 1.0, 1.0, 1.0])  # oval: longer along e1
+    mesh.apply_transform(stretch)
     angle = _u(rng, np.radians(60), np.radians(120))
     return PartShape(
         "knob",
