@@ -9,6 +9,14 @@ prints the evaluation JSON (plus wall time and the machine's load average) on st
 report directory gets Table 1, the accuracy-threshold plot and the t-SNE figures. ``--bundle``
 caches the bundle (.npz) between runs. Timings depend on the machine; the load average is
 printed with them.
+
+Rows can be run in separate processes (``--models a,b``, each printing its JSON) and merged:
+
+    .venv/bin/python benchmarks/table1.py --merge r1.json r2.json --report out/table1 \
+        --tsne-from out/ours_report
+
+which orders the rows as Table 1, writes the report and copies the t-SNE figures of a run
+that fitted ``ours`` with ``--report``.
 """
 
 from __future__ import annotations
@@ -17,6 +25,7 @@ import argparse
 import json
 import os
 import platform
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -36,7 +45,12 @@ def main() -> None:
     ap.add_argument("--report", type=Path, default=None)
     ap.add_argument("--bundle", type=Path, default=None, help="cache of the feature bundle")
     ap.add_argument("--keep-going", action="store_true")
+    ap.add_argument("--merge", type=Path, nargs="+", default=None, help="JSONs to merge")
+    ap.add_argument("--tsne-from", type=Path, default=None, help="report dir with t-SNE PNGs")
     args = ap.parse_args()
+    if args.merge:
+        merge(args.merge, args.report, args.tsne_from)
+        return
 
     started = time.perf_counter()
     if args.bundle is not None and args.bundle.exists():
@@ -75,6 +89,31 @@ def main() -> None:
             train_tasks=ev.splits[0].train_tasks,
         )
     print(json.dumps(out, indent=2))
+
+
+def merge(paths: list[Path], report_dir: Path | None, tsne_from: Path | None) -> None:
+    """Merge evaluation JSONs of the same bundle and folds; rows in Table 1 order."""
+    from ml.baselines import TABLE_ORDER
+
+    parts = [json.loads(p.read_text()) for p in paths]
+    base = dict(parts[0])
+    for other in parts[1:]:
+        for key in ("folds", "n_tasks", "n_demos", "seed"):
+            if other[key] != base[key]:
+                raise SystemExit(f"cannot merge: {key} differs ({other[key]} vs {base[key]})")
+    rows = {k: v for part in parts for k, v in part["models"].items()}
+    order = [n for n in TABLE_ORDER if n in rows] + [n for n in rows if n not in TABLE_ORDER]
+    base["models"] = {n: rows[n] for n in order}
+    base["benchmark"] = {
+        "merged_from": [p.name for p in paths],
+        "runs": [part.get("benchmark") for part in parts],
+    }
+    if report_dir is not None:
+        report.write_report(base, report_dir)
+        if tsne_from is not None:
+            for png in sorted(tsne_from.glob("tsne_*.png")):
+                shutil.copy2(png, Path(report_dir) / png.name)
+    print(json.dumps(base, indent=2))
 
 
 if __name__ == "__main__":
