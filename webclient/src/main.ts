@@ -23,7 +23,7 @@ if (!token) {
   app.mark("boot");
   // Ask for the session first: the request runs while WebGL starts up.
   const early = app.api.session();
-  early.catch(() => undefined);
+  early.then((s) => app.prefetchFor(s)).catch(() => undefined);
   app.mount();
   app.mark("mounted");
   installHooks(app);

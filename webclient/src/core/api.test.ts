@@ -82,3 +82,23 @@ describe("crowd API client", () => {
     expect(Array.from(c.colors)).toEqual([9, 8, 7, 6, 5, 4]);
   });
 });
+
+describe("prefetch", () => {
+  it("serves the first request of a prefetched path from the early response", async () => {
+    const calls: string[] = [];
+    const api = new CrowdApi({
+      token: "t",
+      fetch: async (u) => {
+        calls.push(u);
+        return reply(200, { id: 5, n: calls.length });
+      },
+    });
+    const early = await api.prefetch("/api/v1/crowd/assignments/5");
+    expect(((await early.json()) as { n: number }).n).toBe(1);
+    const a = await api.assignment(5);
+    expect((a as unknown as { n: number }).n).toBe(1);
+    const b = await api.assignment(5);
+    expect((b as unknown as { n: number }).n).toBe(2);
+    expect(calls.length).toBe(2);
+  });
+});

@@ -156,12 +156,38 @@ export class CrowdApi {
     return this.opts.token;
   }
 
+  private readonly prefetched = new Map<string, Promise<Response>>();
+
+  /**
+   * Start a GET now and keep its response for the first `request` of the same path, so the
+   * page can ask for what it will need while it is still building the viewer. Resolves to a
+   * clone the caller may read.
+   */
+  async prefetch(path: string): Promise<Response> {
+    let p = this.prefetched.get(path);
+    if (!p) {
+      p = this.request("GET", path);
+      p.catch(() => this.prefetched.delete(path));
+      this.prefetched.set(path, p);
+    }
+    return (await p).clone();
+  }
+
   /**
    * One request. Transient failures retry up to `maxAttempts` (Infinity for saves and submits:
    * the worker's edit must get through); any other error is thrown at once.
    */
   async request(method: string, path: string, body?: unknown, { maxAttempts = 6, what = "" } = {}): Promise<Response> {
     const label = what || `${method} ${path}`;
+    const early = method === "GET" && body === undefined ? this.prefetched.get(path) : undefined;
+    if (early) {
+      this.prefetched.delete(path);
+      try {
+        return await early;
+      } catch {
+        /* the early try failed: ask again below, with the normal retries */
+      }
+    }
     for (let attempt = 1; ; attempt++) {
       let err: ApiError;
       try {

@@ -156,6 +156,19 @@ export class App {
 
   // ---------------------------------------------------------------- session flow
 
+  /**
+   * Ask for the first task, its scene cloud and drafts as soon as the session is known, while
+   * the viewer is still being built (main.ts); loadTask then finds the answers waiting.
+   */
+  async prefetchFor(s: SessionJSON): Promise<void> {
+    const v = viewFor(s);
+    if (v.kind === "complete") return;
+    const path = v.kind === "assignment" ? `/api/v1/crowd/assignments/${v.assignmentId}` : "/api/v1/crowd/tutorial";
+    const task = (await (await this.api.prefetch(path)).json()) as TaskJSON;
+    void this.api.prefetch(task.object.cloud_url).catch(() => undefined);
+    if (v.kind === "assignment") void this.api.prefetch(`/api/v1/crowd/assignments/${task.id}/drafts`).catch(() => undefined);
+  }
+
   /** `early` is the session request main.ts started before the viewer was built. */
   async start(early?: Promise<SessionJSON>): Promise<void> {
     try {
