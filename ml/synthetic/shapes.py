@@ -195,7 +195,10 @@ def lever_out(rng: np.random.Generator, mount: str) -> PartShape:
 
 def lever_side(rng: np.random.Generator, mount: str) -> PartShape:
     """Flush handle: an arm along ±e1 from a hub that turns about the face normal e3 (urinal,
-    toilet tank). Which way is "down" depends on the side the arm points to."""
+    toilet tank). Which way is "down" depends on the side the arm points to. The hand comes
+    from above and pinches across the arm, as on an espresso lever, so that in the part frame
+    (x along the arm) pushing either down is the same motion (paper, Fig. 1: espresso handle
+    and urinal flush handle)."""
     side = 1.0 if rng.random() < 0.5 else -1.0
     length = _u(rng, 0.08, 0.14)
     hub = E3 * 0.025
@@ -210,7 +213,7 @@ def lever_side(rng: np.random.Generator, mount: str) -> PartShape:
         "arm_side",
         mesh,
         Joint("revolute", E3, hub, (-0.9, 0.9)),
-        Grasp(hub + side * E1 * length * 0.85, -E3, E2),
+        Grasp(hub + side * E1 * length * 0.85, -E2, -E3),
         [Action("down", -side * down, GRASP), Action("up", side * down * 0.8, GRASP)],
         _material(rng, [_CHROME]),
         glossy=True,
