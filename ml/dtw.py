@@ -142,26 +142,32 @@ def _cost_rows(
     kt: float, kr: float, beta: float, cost: np.ndarray,
 ) -> None:  # fmt: skip
     """cost[r, j] = c(a_{a0+r}, b_{b0+j}) for r < nrows, j < mb (packed layout, see _pack)."""
+    # Row views indexed from 0: the compiler can see j >= 0, skips numba's negative-index
+    # wraparound, and loads contiguous vectors instead of gathering element by element.
+    bx, by, bz = pb[0, b0 : b0 + mb], pb[1, b0 : b0 + mb], pb[2, b0 : b0 + mb]
+    bqx, bqy, bqz, bqw = (
+        pb[3, b0 : b0 + mb], pb[4, b0 : b0 + mb], pb[5, b0 : b0 + mb], pb[6, b0 : b0 + mb]
+    )  # fmt: skip
+    bwt, bg = pb[7, b0 : b0 + mb], pb[8, b0 : b0 + mb]
     for r in range(nrows):
         k = a0 + r
         ax, ay, az = pa[0, k], pa[1, k], pa[2, k]
         qx, qy, qz, qw = pa[3, k], pa[4, k], pa[5, k], pa[6, k]
         wa, ga = pa[7, k], pa[8, k]
+        row = cost[r]
         for j in range(mb):
-            kb = b0 + j
-            dx = ax - pb[0, kb]
-            dy = ay - pb[1, kb]
-            dz = az - pb[2, kb]
+            dx = ax - bx[j]
+            dy = ay - by[j]
+            dz = az - bz[j]
             d_t = math.sqrt(dx * dx + dy * dy + dz * dz)
-            bx, by, bz, bw = pb[3, kb], pb[4, kb], pb[5, kb], pb[6, kb]
-            s = 1.0 if qx * bx + qy * by + qz * bz + qw * bw >= 0.0 else -1.0
-            ex = qx - s * bx
-            ey = qy - s * by
-            ez = qz - s * bz
-            ew = qw - s * bw
+            s = 1.0 if qx * bqx[j] + qy * bqy[j] + qz * bqz[j] + qw * bqw[j] >= 0.0 else -1.0
+            ex = qx - s * bqx[j]
+            ey = qy - s * bqy[j]
+            ez = qz - s * bqz[j]
+            ew = qw - s * bqw[j]
             half_chord = 0.5 * math.sqrt(ex * ex + ey * ey + ez * ez + ew * ew)
-            grip = 1.0 + beta if ga != pb[8, kb] else 1.0
-            cost[r, j] = wa * pb[7, kb] * (d_t * kt + _asin(half_chord) * kr) * grip
+            grip = 1.0 + beta if ga != bg[j] else 1.0
+            row[j] = wa * bwt[j] * (d_t * kt + _asin(half_chord) * kr) * grip
 
 
 @njit(cache=True, error_model="numpy")
@@ -191,28 +197,28 @@ def _fill(
                 col += dmat[i + r, 0]
             else:
                 dmat[i + r, 0] = dmat[i + r - 1, 0] + cost[r, 0]
+        # Row views indexed by j in [0, mb): no negative-index wraparound checks.
         if nr == _STRIP:
-            l0 = dmat[i, 0]
-            l1 = dmat[i + 1, 0]
-            l2 = dmat[i + 2, 0]
-            l3 = dmat[i + 3, 0]
+            up, d0, d1, d2, d3 = dmat[i - 1], dmat[i], dmat[i + 1], dmat[i + 2], dmat[i + 3]
+            c0, c1, c2, c3 = cost[0], cost[1], cost[2], cost[3]
+            l0, l1, l2, l3 = d0[0], d1[0], d2[0], d3[0]
             for j in range(1, mb):
-                v0 = cost[0, j] + min(min(dmat[i - 1, j - 1], dmat[i - 1, j]), l0)
-                v1 = cost[1, j] + min(min(l0, v0), l1)
-                v2 = cost[2, j] + min(min(l1, v1), l2)
-                v3 = cost[3, j] + min(min(l2, v2), l3)
-                dmat[i, j] = v0
-                dmat[i + 1, j] = v1
-                dmat[i + 2, j] = v2
-                dmat[i + 3, j] = v3
+                v0 = c0[j] + min(min(up[j - 1], up[j]), l0)
+                v1 = c1[j] + min(min(l0, v0), l1)
+                v2 = c2[j] + min(min(l1, v1), l2)
+                v3 = c3[j] + min(min(l2, v2), l3)
+                d0[j] = v0
+                d1[j] = v1
+                d2[j] = v2
+                d3[j] = v3
                 l0, l1, l2, l3 = v0, v1, v2, v3
         else:
             for r in range(nr):
-                row = i + r
-                left = dmat[row, 0]
+                up, cur, c = dmat[i + r - 1], dmat[i + r], cost[r]
+                left = cur[0]
                 for j in range(1, mb):
-                    left = cost[r, j] + min(min(dmat[row - 1, j - 1], dmat[row - 1, j]), left)
-                    dmat[row, j] = left
+                    left = c[j] + min(min(up[j - 1], up[j]), left)
+                    cur[j] = left
         i += nr
     return float(dmat[ma - 1, mb - 1])
 
