@@ -3,16 +3,20 @@
     .venv/bin/python benchmarks/dtw.py            # N=1000, m=50, plus the 10,000 runs
     .venv/bin/python benchmarks/dtw.py --quick    # N=1000, m=50 only
 
-Prints one JSON object. Both libraries compute each unordered pair once; "cells" counts the DP
-cells of those pairs, N (N - 1) / 2 * m^2. dtaidistance runs ``dtw_ndim.distance_matrix_fast``
-(OpenMP C, plain 7-D DTW: squared-Euclidean local cost, square root of the total, its
-default) on the same trajectories without the gripper column; DTW-MT runs the full metric
-(gripper, weights, rotation angle, path-length normalisation). Numba is compiled (and its
-disk cache warmed) before timing. The 10,000-trajectory figures use the paper's normalised
-length m = 15 ("Data Pre-processing"; measured in full) and the dense smoothed length
-m = 50 (1 cm / 5 degree smoothing of a 10-30 cm demonstration; timed on a 1,000 x 10,000
-block of rows and scaled to the triangle, marked "extrapolated").
-The machine may be shared: the 1-minute load average before and after is reported.
+Prints one JSON object. With ``--repeat k`` the two N x N runs alternate k times and the best
+wall time of each is kept (fairer on a loaded machine). Both libraries compute each unordered
+pair once; "cells" counts the DP cells of those pairs, N (N - 1) / 2 * m^2. dtaidistance runs
+``dtw_ndim.distance_matrix_fast`` (OpenMP C, plain 7-D DTW: squared-Euclidean local cost,
+square root of the total, its default) on the same trajectories without the gripper column;
+DTW-MT runs the full metric (gripper, weights, rotation angle, path-length normalisation).
+Numba is compiled (and its disk cache warmed) before timing.
+
+The 10,000-trajectory figures use the paper's normalised length m = 15 ("Data
+Pre-processing"; measured in full, float32 output) and the dense smoothed length m = 50 (the
+synthetic demonstrations smoothed at 1 cm / 5 degrees have a median of 34 and a 90th
+percentile of 54 waypoints; timed on a 1,000 x 10,000 block of rows and scaled to the
+triangle, marked "extrapolated"). The machine may be shared: the 1-minute load average
+before and after is reported.
 """
 
 from __future__ import annotations
@@ -56,6 +60,9 @@ def main() -> None:
     parser.add_argument("--m", type=int, default=50)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--quick", action="store_true", help="skip the 10,000 runs")
+    parser.add_argument(
+        "--repeat", type=int, default=1, help="alternate the two N x N runs this often; best wall"
+    )
     args = parser.parse_args()
 
     load_before = os.getloadavg()
@@ -67,9 +74,14 @@ def main() -> None:
     dtw.pairwise(trajs[:4], trajs[:3])
     dtw_ndim.distance_matrix_fast(plain[:8], 7)
 
-    t_ours, ours = timed(dtw.pairwise, trajs)
-    t_peer, peer = timed(dtw_ndim.distance_matrix_fast, plain, 7)
+    walls_ours, walls_peer = [], []
+    for _ in range(max(1, args.repeat)):  # alternate, so both see the same machine load
+        t, ours = timed(dtw.pairwise, trajs)
+        walls_ours.append(t)
+        t, peer = timed(dtw_ndim.distance_matrix_fast, plain, 7)
+        walls_peer.append(t)
     assert np.all(np.isfinite(ours)) and np.all(np.isfinite(peer))  # type: ignore[call-overload]
+    t_ours, t_peer = min(walls_ours), min(walls_peer)
 
     report: dict[str, object] = {
         "N": args.n,
@@ -78,10 +90,16 @@ def main() -> None:
         "cpu_count": os.cpu_count(),
         "cpu": platform.processor() or platform.machine(),
         "cells": cells,
-        "dtw_mt": {"wall_s": round(t_ours, 3), "cells_per_s": round(cells / t_ours)},
+        "repeat": max(1, args.repeat),
+        "dtw_mt": {
+            "wall_s": round(t_ours, 3),
+            "walls_s": [round(t, 3) for t in walls_ours],
+            "cells_per_s": round(cells / t_ours),
+        },
         "dtaidistance": {
             "function": "dtw_ndim.distance_matrix_fast (7-D, inner_dist='squared euclidean')",
             "wall_s": round(t_peer, 3),
+            "walls_s": [round(t, 3) for t in walls_peer],
             "cells_per_s": round(cells / t_peer),
         },
         "ratio_dtw_mt_over_dtaidistance": round(t_peer / t_ours, 3),
