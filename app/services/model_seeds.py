@@ -1,10 +1,22 @@
 """Editor seeds from a trained model, once one is serving (DESIGN.md, "Beyond the paper").
 
-``ROBOBARISTA_SEED_CHECKPOINT`` names a published checkpoint directory. When it is set, the
-first seed request loads it (once per app, kept on ``app.state``) and asks it for the
-trajectory of (part, instruction); see :class:`CheckpointSeeder`. When it is unset, or the
-checkpoint cannot be loaded or used, seeds fall back to the paper's transfer policy
-(app/services/seeds.py) and the reason is logged once.
+``ROBOBARISTA_SEED_CHECKPOINT`` names a checkpoint directory published by ``robobarista train``
+(ml/checkpoint.py). The first seed request loads it once per app (kept on ``app.state``); a seed
+is then the model's answer for (part cloud, instruction), paper Section "Inference":
+
+    argmax_k  Phi_P,L(p, l) . library[k]
+
+with ``p`` the part's two-scale occupancy grid in its part frame and ``l`` the instruction's
+bag of words in the checkpoint's vocabulary (ml/features.py). The same rule as for transferred
+seeds holds: only library trajectories of ANOTHER object of the SAME fold compete (looked up by
+their dataset key, ``demonstrations.key``), so the worker is never handed a demonstration of the
+object in front of them and the folds stay clean. The library trajectory is in its own part
+frame, so, as for transfers, it is used unchanged in part coordinates; the seed is that
+demonstration's own waypoints from the database (the checkpoint's resampled or smoothed copy
+only if the row is gone), which a worker can edit like any transferred seed.
+
+When the setting is unset, the checkpoint cannot be loaded, or no library entry qualifies,
+seeds fall back to the transfer policy (app/services/seeds.py); a load failure is logged once.
 """
 
 from __future__ import annotations
@@ -14,47 +26,68 @@ import threading
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.core import cloud_wire
 from app.core.blobs import BlobStore
 from app.crowd_settings import CrowdSettings
-from app.models import Instruction
+from app.models import Demonstration, Instruction, Manual, Object
 from app.services.seeds import ModelSeeder, Seed
+from app.services.waypoints import named_from_rows
+from ml import features
+from ml.checkpoint import load_checkpoint
 
 logger = logging.getLogger("app.crowd.seeds")
 _LOCK = threading.Lock()
 
 
 class CheckpointSeeder:
-    """Seeds from a checkpoint directory through ``ml.checkpoint`` / ``ml.index``.
-
-    Loading is delegated to :func:`ml.checkpoint.load` when that module exists; a checkpoint that
-    does not expose ``suggest(points, text) -> (m, 8) array`` (part frame) is refused at load.
-    """
+    """Seeds from one loaded checkpoint (the :class:`~app.services.seeds.ModelSeeder` role)."""
 
     def __init__(self, path: Path, blobs: BlobStore) -> None:
-        from ml import checkpoint  # type: ignore[attr-defined]  # D1's module, when present
-
         self.path = path
         self.blobs = blobs
-        self.model: Any = checkpoint.load(path)
-        if not callable(getattr(self.model, "suggest", None)):
-            raise TypeError(f"checkpoint {path} has no suggest(points, text)")
+        self.checkpoint = load_checkpoint(path)
+        self.index = self.checkpoint.index()
+        vocabulary = self.checkpoint.vocabulary()
+        if vocabulary is None:
+            raise ValueError(f"{path}: the checkpoint has no vocabulary")
+        self.vocabulary = vocabulary
+        if self.index.n_p != features.N_P or self.index.n_l != len(vocabulary.words):
+            raise ValueError(f"{path}: the network's input sizes do not match its features")
+        self.keys = [str(k) for k in self.checkpoint.demo_ids]
+
+    def _allowed(self, db: Session, obj: Object) -> dict[int, tuple[int, str]]:
+        """Library row -> (demonstration id, object name) for rows of other same-fold objects."""
+        found = db.execute(
+            select(Demonstration.key, Demonstration.id, Object.name)
+            .join(Instruction, Instruction.id == Demonstration.instruction_id)
+            .join(Manual, Manual.id == Instruction.manual_id)
+            .join(Object, Object.id == Manual.object_id)
+            .where(Demonstration.key.in_(self.keys), Object.fold == obj.fold, Object.id != obj.id)
+        ).all()
+        by_key = {key: (int(did), name) for key, did, name in found}
+        return {k: by_key[key] for k, key in enumerate(self.keys) if key in by_key}
 
     def suggest(self, db: Session, instruction: Instruction) -> Seed | None:
-        import numpy as np
-
-        from app.services.waypoints import named_from_rows
-
-        key = instruction.part.cloud_blob
-        if not self.blobs.exists(key):
+        part = instruction.part
+        if not self.blobs.exists(part.cloud_blob):
             return None
-        points, _colors = cloud_wire.decode(self.blobs.path(key).read_bytes())
-        traj = np.asarray(self.model.suggest(points, instruction.text), dtype=np.float64)
-        if traj.ndim != 2 or traj.shape[1] != 8 or len(traj) < 2:
+        allowed = self._allowed(db, instruction.manual.object)
+        if not allowed:
             return None
-        return Seed(named_from_rows(traj), "model", None, None)
+        points, _colors = cloud_wire.decode(self.blobs.path(part.cloud_blob).read_bytes())
+        p = features.part_occupancy(points, part.frame_origin, part.frame_q)
+        lang = self.vocabulary.transform([instruction.text])
+        x = self.index.embed_batch(p[None], lang)[0]  # (M,) h3 of the query
+        rows = np.fromiter(allowed, dtype=np.int64)
+        best = int(rows[np.argmax(self.index.library[rows] @ x)])
+        demo_id, object_name = allowed[best]
+        demo = db.get(Demonstration, demo_id)
+        traj: Any = demo.waypoints if demo is not None else self.checkpoint.trajectories[best]
+        return Seed(named_from_rows(traj), "model", demo_id, object_name)
 
 
 def model_seeder(state: Any, cfg: CrowdSettings) -> ModelSeeder | None:
