@@ -32,6 +32,7 @@ class TrainConfig:
     eps: float = 1e-6
     weight_decay: float = 1e-5
     batch_size: int = 64
+    input_dropout: float = 0.2  # masking noise on P and L while training the hinge stages
     items_per_task: int = 4  # (task, similar demo) items drawn per task and epoch; 0: all
     sda_epochs: int = 30  # per auto-encoder
     sda_corruption: float = 0.2  # masking-noise probability of the de-noising auto-encoders

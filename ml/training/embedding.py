@@ -49,6 +49,13 @@ class Tensors:
     D_val: torch.Tensor  # (K, nv) raw DTW-MT lib demo -> held-out reference
 
 
+def _corrupt(x: torch.Tensor, cfg: TrainConfig) -> torch.Tensor:
+    """Masking noise on a training batch of P or L rows (zero each entry with p=input_dropout)."""
+    if cfg.input_dropout <= 0.0:
+        return x
+    return x * (torch.rand_like(x) >= cfg.input_dropout)
+
+
 def _margin(delta: torch.Tensor, cfg: TrainConfig) -> torch.Tensor:
     return delta if cfg.loss_augmented else torch.ones_like(delta)
 
@@ -128,7 +135,7 @@ def pretrain_pl(
 
     def step(idx: np.ndarray) -> torch.Tensor:
         ti = torch.as_tensor(items[idx], device=device)
-        zp, zl_i = pl.project(t.p[ti], t.lang[ti])  # (B, N2) each
+        zp, zl_i = pl.project(_corrupt(t.p[ti], cfg), _corrupt(t.lang[ti], cfg))  # (B, N2)
         with torch.no_grad():
             _, zl_all = pl.project(t.p, t.lang)  # (nf, N2); only the language half is used
             score = zp @ zl_all.T + (cfg.alpha * delta[ti] if cfg.loss_augmented else 0.0)
@@ -216,7 +223,7 @@ def finetune(
     def step(idx: np.ndarray) -> torch.Tensor:
         it = torch.as_tensor(idx, device=device)
         ti, j = item_task[it], item_demo[it]
-        x = net.embed_pl(t.p[ti], t.lang[ti])  # (B, M)
+        x = net.embed_pl(_corrupt(t.p[ti], cfg), _corrupt(t.lang[ti], cfg))  # (B, M)
         with torch.no_grad():
             e_all = net.embed_traj(t.tau)  # (K, M)
             score = x @ e_all.T + (cfg.alpha * t.D_lib[j] if cfg.loss_augmented else 0.0)
