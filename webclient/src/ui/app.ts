@@ -428,6 +428,7 @@ export class App {
         ? jointTrack(
             art,
             this.worldSamples.map((p) => p.t),
+            this.worldSamples.map((p) => p.q),
             this.editor.samples.map((s) => s.row[0]),
             (p, v) => nearPoints(restPoint(art, v, p), pts),
           )
@@ -460,6 +461,12 @@ export class App {
     if (e.playhead !== null) return e.playhead;
     if (e.selected !== null) return e.sampleOfWaypoint(e.selected);
     return e.samples.length ? 0 : null;
+  }
+
+  /** Joint value of the selected part at the pose shown now, or null when it has no articulation. */
+  get jointValue(): number | null {
+    const k = this.shownSample();
+    return this.part?.articulation && k !== null && this.joint.length ? (this.joint[k] ?? 0) : null;
   }
 
   private refreshPose(): void {

@@ -66,6 +66,17 @@ export function installHooks(app: App): void {
     get timings(): Record<string, number> {
       return { ...app.timings };
     },
+    /** Joint value (rad or m) of the selected part at the shown pose; null without an articulation. */
+    get jointValue(): number | null {
+      return app.jointValue;
+    },
+    /** World [min, max] boxes of the highlighted part's cloud and of its mesh overlay. */
+    get partBounds(): { cloud: number[][] | null; mesh: number[][] | null } {
+      return app.viewer.partBounds();
+    },
+    get articulation(): unknown {
+      return app.part?.articulation ?? null;
+    },
     get framesDrawn(): number {
       return app.viewer.frames;
     },

@@ -307,6 +307,17 @@ export class Viewer {
     this.requestRender();
   }
 
+  /** World bounding boxes of the highlighted part's cloud and mesh as placed now ([min, max] or null). */
+  partBounds(): { cloud: number[][] | null; mesh: number[][] | null } {
+    const box = (o: THREE.Object3D | null): number[][] | null => {
+      if (!o) return null;
+      o.updateWorldMatrix(true, true);
+      const b = new THREE.Box3().setFromObject(o);
+      return b.isEmpty() ? null : [b.min.toArray(), b.max.toArray()];
+    };
+    return { cloud: box(this.highlight), mesh: box(this.partMesh) };
+  }
+
   /** Page (client) coordinates of a world point, for tests that click or drag on the canvas. */
   toClient(p: readonly number[]): { x: number; y: number } {
     const v = new THREE.Vector3(p[0], p[1], p[2]).project(this.camera);
