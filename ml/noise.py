@@ -45,17 +45,18 @@ from ml.dtw import DEFAULT_PARAMS, DTWParams, Packed, group_means, pack, pairwis
 class NoiseConfig:
     """Thresholds (DTW-MT units) and DTW parameters for :func:`handle_noise`.
 
-    Defaults, chosen on the synthetic data (``ml.synthetic.generate(40, seed=0)``: 456 crowd
-    demonstrations of 87 tasks, smoothed; docs/dtw-mt.md "Noise thresholds"):
+    Defaults, chosen on the synthetic data (``ml.synthetic.generate(40, seed=0)``: 478 crowd
+    demonstrations of 91 tasks, 159 of them deliberately noisy, smoothed; docs/dtw-mt.md
+    "Noise thresholds"):
 
-    * t_s = 5: the careful crowd demonstrations of a task lie at a median 2.8 (95th
-      percentile 5.1) from its tau*, so 94 % of them are similar; only 2 % of other tasks'
+    * t_s = 5: the careful crowd demonstrations of a task lie at a median 2.7 (95th
+      percentile 5.3) from its tau*, so 94 % of them are similar; only 4 % of other tasks'
       demonstrations are (the augmentation the paper wants), and it is half the paper's
       success threshold of 10, a transfer an expert would clearly accept.
     * t_d = 10: the paper's success threshold itself, so "dissimilar" means "would likely fail
-      this task". No careful demonstration of the task is above it, 48 % of the deliberately
-      noisy ones and 93 % of other tasks' demonstrations are (other tasks: median 23.5, close
-      to the paper's chance level of 28).
+      this task". Under 1 % of the careful demonstrations of the task are above it, 40 % of
+      the noisy ones and 92 % of other tasks' demonstrations are (other tasks: median 22.7,
+      close to the paper's chance level of 28).
 
     Demonstrations between the two thresholds are in neither set rather than mislabelled.
     block: tasks per pairwise call (memory of one block: block x n_demos float32).

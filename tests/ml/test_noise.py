@@ -127,3 +127,27 @@ def test_ten_thousand_demonstrations_without_an_n_by_n_matrix():
     assert np.all(tasks[sets.star] == np.arange(n_tasks))
     # The float32 result is 80 MB; an N x N float64 matrix would be 800 MB.
     assert peak < 300 * 2**20, peak
+
+
+def test_default_thresholds_on_the_synthetic_data():
+    """The defaults keep careful demonstrations similar and other tasks' dissimilar."""
+    from ml.synthetic import generate
+
+    ds = generate(12, seed=1)
+    crowd = [d for d in ds.demonstrations if d.source == "crowd"]
+    index = {ins.id: k for k, ins in enumerate(ds.instructions)}
+    tasks = np.array([index[d.instruction] for d in crowd])
+    noisy = np.array([d.meta.get("noise") is not None for d in crowd])
+    sets = handle_noise([smooth(d.waypoints) for d in crowd], tasks, len(ds.instructions))
+    ids = np.arange(len(crowd))
+    careful_similar, careful_dissimilar, careful, other_dissimilar, other = 0, 0, 0, 0, 0
+    for i in np.flatnonzero(sets.star >= 0):
+        own = (tasks == i) & ~noisy & (ids != sets.star[i])
+        careful += own.sum()
+        careful_similar += np.isin(ids[own], sets.similar(i)).sum()
+        careful_dissimilar += np.isin(ids[own], sets.dissimilar(i)).sum()
+        other += (tasks != i).sum()
+        other_dissimilar += np.isin(ids[tasks != i], sets.dissimilar(i)).sum()
+    assert careful_similar / careful >= 0.8
+    assert careful_dissimilar / careful <= 0.1
+    assert other_dissimilar / other >= 0.8
