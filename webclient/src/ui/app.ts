@@ -652,6 +652,7 @@ export class App {
       this.status.set("saving", "Submitting…");
       const res = await this.api.submit(t.id, { instruction_id: ins.id, submission_key: key, waypoints });
       this.store.clearSubmissionKey(t.id, ins.id);
+      this.store.clearLocal(t.id, ins.id); // the server keeps the submitted draft
       this.lastDemonstrationId = res.demonstration_id;
       ins.submitted = true;
       this.status.set("ok", `Submitted step ${ins.step} ✓`, { sticky: false });
@@ -702,6 +703,8 @@ export class App {
       return;
     }
     if (this.overlayOpen || this.helpEl || !this.task) return;
+    // A focused button would also "click" on Space/Enter: the shortcut wins, the button lets go.
+    if (tag === "BUTTON" && (ev.key === " " || ev.key.startsWith("Arrow"))) (ev.target as HTMLElement).blur();
     const mod = ev.ctrlKey || ev.metaKey;
     const e = this.editor;
     if (mod && (ev.key === "z" || ev.key === "Z")) {
