@@ -54,8 +54,11 @@ def message_page(
 
 
 @router.get("/", response_class=HTMLResponse)
-def landing(request: Request, db: SessionDep) -> HTMLResponse:
-    """What Robobarista is, how many tasks it holds, and the entry links for researchers."""
+def landing(request: Request, db: SessionDep, settings: SettingsDep) -> HTMLResponse:
+    """What Robobarista is, how many tasks it holds, and the entry links for researchers.
+
+    Outside production it also links a shared development invite (``demo-trial``), so that a
+    person can go through the whole worker flow on the demo data without a marketplace."""
     counts = {
         "objects": db.scalar(select(func.count()).select_from(Object)) or 0,
         "instructions": db.scalar(select(func.count()).select_from(Instruction)) or 0,
@@ -65,7 +68,12 @@ def landing(request: Request, db: SessionDep) -> HTMLResponse:
         or 0,
     }
     base = str(request.base_url).rstrip("/")
-    return TEMPLATES.TemplateResponse(request, "landing.html", {"counts": counts, "base": base})
+    trial = None
+    if settings.env != "production" and counts["instructions"]:
+        trial = "/start?invite=" + flow.trial_invite(db).code
+    return TEMPLATES.TemplateResponse(
+        request, "landing.html", {"counts": counts, "base": base, "trial": trial}
+    )
 
 
 @router.get("/start")

@@ -110,6 +110,23 @@ def create_invite(
     return invite
 
 
+TRIAL_INVITE = "demo-trial"
+
+
+def trial_invite(db: Session) -> Invite:
+    """The shared development invite (no cap); created on first use."""
+    found = db.scalar(select(Invite).where(Invite.code == TRIAL_INVITE))
+    if found is not None:
+        return found
+    try:
+        with db.begin_nested():
+            found = create_invite(db, label="development trial link", code=TRIAL_INVITE)
+    except IntegrityError:
+        found = db.scalar(select(Invite).where(Invite.code == TRIAL_INVITE))
+        assert found is not None
+    return found
+
+
 def _worker(db: Session, platform: str, external_id: str) -> Worker:
     """Get or create the worker row; a concurrent creator wins gracefully."""
     query = select(Worker).where(Worker.platform == platform, Worker.external_id == external_id)

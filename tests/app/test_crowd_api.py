@@ -262,3 +262,13 @@ def test_pages_landing_and_editor_bundle(db: Any, tmp_path: Any) -> None:
         assert js.status_code == 200 and "immutable" in js.headers["cache-control"]
         assert c.get("/editor/assets/nope.js").status_code == 404
         assert c.get("/editor/%2e%2e/secret.txt").text != "no"  # no escape from dist
+
+
+def test_landing_trial_link_outside_production(db: Any) -> None:
+    load(db, tasks_dataset([0, 0]))
+    with crowd_client(db) as c:
+        page = c.get("/").text
+        assert 'href="/start?invite=demo-trial"' in page
+        assert c.get("/").status_code == 200  # the invite exists once
+        r = c.get("/start?invite=demo-trial", follow_redirects=False)
+        assert r.status_code == 303

@@ -191,3 +191,24 @@ def test_invite_links(db) -> None:  # type: ignore[no-untyped-def]
         c.cookies.clear()
         s3 = c.get("/start", params={"invite": shared}, follow_redirects=False)
         assert s3.status_code == 410 and "used as often as it allows" in s3.text
+
+
+def test_invite_command_prints_a_working_link(db) -> None:  # type: ignore[no-untyped-def]
+    import os
+
+    from typer.testing import CliRunner
+
+    import app.cli.crowd  # noqa: F401  (registers `invite`)
+    from app.cli import cli
+
+    load(db, tasks_dataset([0, 0]))
+    env = {**os.environ, "ROBOBARISTA_DATABASE_URL": db.url}
+    r = CliRunner().invoke(
+        cli, ["invite", "create", "--max-sessions", "1", "--base-url", "https://x.org/"], env=env
+    )
+    assert r.exit_code == 0, r.output
+    link = r.output.strip()
+    assert link.startswith("https://x.org/start?invite=")
+    with crowd_client(db) as c:
+        ok = c.get("/start?" + link.split("?", 1)[1], follow_redirects=False)
+        assert ok.status_code == 303
