@@ -381,7 +381,7 @@ def nozzle_front(rng: np.random.Generator, mount: str) -> PartShape:
 
 def nozzle_top(rng: np.random.Generator, mount: str) -> PartShape:
     """Faucet spout rising from a top face and arching forward (-e2) and down (sink)."""
-    rise, reach, r = _u(rng, 0.1, 0.2), _u(rng, 0.08, 0.16), _u(rng, 0.01, 0.015)
+    rise, reach, r = _u(rng, 0.2, 0.3), _u(rng, 0.08, 0.16), _u(rng, 0.01, 0.015)
     top = E3 * rise
     front = top - E2 * reach
     tip = front - E3 * 0.03

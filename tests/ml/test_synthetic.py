@@ -26,6 +26,12 @@ def ds() -> Dataset:
     return generate(14, seed=5, **SMALL)
 
 
+@pytest.fixture(scope="module")
+def medium() -> Dataset:
+    """Forty objects with very few points: enough of every motion class."""
+    return generate(40, seed=0, scene_points=300, points_per_part=60, meshes=False)
+
+
 def _files(root: Path) -> dict[str, bytes]:
     return {str(p.relative_to(root)): p.read_bytes() for p in root.rglob("*") if p.is_file()}
 
@@ -160,9 +166,10 @@ def test_expert_closes_on_the_part_and_releases(ds: Dataset) -> None:
         tree = cKDTree(ds.clouds[part.cloud].points)
         if part.label == "nozzle":  # holding a cup below the spout
             assert set(g) == {2.0}
-            lowest = ds.clouds[part.cloud].points[:, 2].min()
+            pts = ds.clouds[part.cloud].points
             stay = world[2]
-            assert stay[3] < lowest
+            above = pts[np.linalg.norm(pts[:, :2] - stay[1:3], axis=1) < 0.04]
+            assert len(above) and stay[3] < above[:, 2].min()  # the cup is under the spout
             assert tree.query(stay[1:4])[0] < 0.25
             continue
         assert g[0] == 0 and g[-1] == 0 and 1.0 in g
@@ -170,10 +177,12 @@ def test_expert_closes_on_the_part_and_releases(ds: Dataset) -> None:
         assert nearest < 0.03, d.id  # the closed hand is on the (scanned) part
 
 
-def test_same_words_need_different_motions_for_horizontal_and_vertical_knobs() -> None:
+def test_same_words_need_different_motions_for_horizontal_and_vertical_knobs(
+    medium: Dataset,
+) -> None:
     """'Turn the knob clockwise': front knobs twist about a horizontal axis, top knobs about
     the vertical, so the expert's rotation while closed differs (paper: shape matters)."""
-    big = generate(40, seed=0, scene_points=300, points_per_part=60, meshes=False)
+    big = medium
     parts = {p.id: p for p in big.parts}
     inst = {i.id: i for i in big.instructions}
     axes: dict[str, list[float]] = defaultdict(list)
@@ -220,8 +229,7 @@ def test_noisy_kinds_are_noisy(ds: Dataset) -> None:
     assert {"gripper_never_closed", "seed_unedited", "offset_grasp", None} <= seen
 
 
-def test_language_uses_synonyms() -> None:
-    big = generate(30, seed=9, scene_points=300, points_per_part=40, meshes=False)
-    words = " ".join(i.text.lower() for i in big.instructions)
+def test_language_uses_synonyms(medium: Dataset) -> None:
+    words = " ".join(i.text.lower() for i in medium.instructions)
     for group in (("nozzle", "spout", "tap", "faucet"), ("turn", "rotate", "twist")):
         assert sum(w in words for w in group) >= 2, group
