@@ -368,7 +368,7 @@ def _encode_object(o: ObjectRec) -> dict[str, Any]:
         "id": o.id,
         "name": o.name,
         "category": o.category,
-        "fold": o.fold,
+        "fold": int(o.fold) if isinstance(o.fold, np.integer) else o.fold,
         "cloud": o.cloud,
         "meta": o.meta,
     }
@@ -449,7 +449,7 @@ def _encode_instruction(i: InstructionRec) -> dict[str, Any]:
         "object": i.object,
         "manual": i.manual,
         "manual_title": i.manual_title,
-        "step": i.step,
+        "step": int(i.step) if isinstance(i.step, np.integer) else i.step,
         "text": i.text,
         "part": i.part,
     }

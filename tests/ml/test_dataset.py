@@ -453,3 +453,17 @@ def test_not_a_directory(tmp_path: Path) -> None:
         read_dataset(tmp_path / "nothing")
     with pytest.raises(ValueError, match="format"):
         read_dataset(tmp_path, format="csv")
+
+
+def test_writer_takes_numpy_integers_and_rejects_unserialisable_meta(tmp_path: Path) -> None:
+    ds = small_dataset()
+    ds.objects[0].fold = np.int64(3)  # type: ignore[assignment]
+    ds.instructions[0].step = np.int64(1)  # type: ignore[assignment]
+    write_dataset(ds, tmp_path / "a")
+    back = read_dataset(tmp_path / "a")
+    assert back.objects[0].fold == 3 and type(back.objects[0].fold) is int
+    ds.demonstrations[1].meta = {"score": np.float32(0.5)}
+    with pytest.raises(DatasetError) as err:
+        write_dataset(ds, tmp_path / "b")
+    assert (err.value.path, err.value.line) == ("demonstrations.jsonl", 2)
+    assert not (tmp_path / "b").exists()
