@@ -283,3 +283,13 @@ def test_bad_status_in_entry(original: Path) -> None:
 def test_info_without_parts(original: Path) -> None:
     (original / "obj002" / "info.yaml").write_text("name: urinal\n")
     _expect(original, "obj002/info.yaml", 1, "missing key 'parts'")
+
+
+def test_info_as_plain_list_and_whitespace_csv(original: Path) -> None:
+    (original / "obj002" / "info.yaml").write_text("parts: [flush]\n")
+    path = original / "obj002" / "pointcloud_obj002_flush.txt"
+    rows = [r.replace(",", " ") for r in path.read_text().splitlines()]
+    path.write_text("# scanned 2015\n" + "\n".join(rows) + "\n\n")
+    ds = read_dataset(original)
+    assert ds.objects[1].name == "obj002" and ds.objects[1].category == "obj"
+    assert len(ds.clouds[ds.parts[2].cloud].points) == 30
