@@ -265,25 +265,16 @@ def _walk_back(dmat: np.ndarray, ma: int, mb: int, lmat: np.ndarray, path: np.nd
     n = 0
     store = path.shape[0] > 0
     have_lengths = False
-    while True:
+    while i > 0 and j > 0:
         if store:
             path[n, 0] = i
             path[n, 1] = j
         n += 1
-        if i == 0 and j == 0:
-            return n
-        if i == 0:
-            j -= 1
-            continue
-        if j == 0:
-            i -= 1
-            continue
         dg = dmat[i - 1, j - 1]
         up = dmat[i - 1, j]
         lf = dmat[i, j - 1]
         best = min(min(dg, up), lf)
-        tied = (dg == best) + (up == best) + (lf == best)
-        if tied > 1:
+        if (dg == best) + (up == best) + (lf == best) > 1:  # rare: exact tie
             if not have_lengths:
                 _lengths(dmat, ma, mb, lmat)
                 have_lengths = True
@@ -295,16 +286,26 @@ def _walk_back(dmat: np.ndarray, ma: int, mb: int, lmat: np.ndarray, path: np.nd
             if lf == best:
                 short = min(short, lmat[i, j - 1])
             if dg == best and lmat[i - 1, j - 1] == short:
-                i -= 1
-                j -= 1
+                di, dj = 1, 1
             elif up == best and lmat[i - 1, j] == short:
-                i -= 1
+                di, dj = 1, 0
             else:
-                j -= 1
-        elif dg == best:
-            i -= 1
-            j -= 1
-        elif up == best:
+                di, dj = 0, 1
+        else:
+            # Exactly one predecessor is the minimum: diagonal moves both indices, (i-1, j)
+            # only i, (i, j-1) only j. Written as selects, not branches.
+            di = 1 if lf != best else 0
+            dj = 1 if up != best else 0
+        i -= di
+        j -= dj
+    while True:  # along the first row or column to (0, 0)
+        if store:
+            path[n, 0] = i
+            path[n, 1] = j
+        n += 1
+        if i == 0 and j == 0:
+            return n
+        if i > 0:
             i -= 1
         else:
             j -= 1
