@@ -24,6 +24,8 @@ import { Viewer } from "../view/viewer";
 import { h } from "./dom";
 import { EditBar } from "./editbar";
 import { completionPage, helpOverlay, Walkthrough } from "./overlays";
+import { instructionItems, tutorialChecklist } from "./manual";
+import { shortcutFor } from "./shortcuts";
 import { StatusLine } from "./status";
 
 type TaskKind = "tutorial" | "assignment";
@@ -310,26 +312,8 @@ export class App {
   private renderManual(): void {
     const t = this.task;
     if (!t) return;
-    const items = t.instructions.map((ins) => {
-      const active = this.instruction?.id === ins.id;
-      const local = this.store.readLocal(this.taskKey(), ins.id);
-      const badge = ins.submitted ? h("span.badge.done", {}, "✓ submitted") : local || this.serverDrafts.has(String(ins.id)) ? h("span.badge.draft", {}, "draft") : null;
-      return h(
-        `li.instruction${active ? ".active" : ""}${ins.submitted ? ".submitted" : ""}`,
-        {
-          testid: `instruction-${ins.id}`,
-          tabindex: 0,
-          role: "button",
-          "aria-pressed": active ? "true" : "false",
-          onclick: () => void this.selectInstruction(ins.id),
-          onkeydown: (ev: Event) => (ev as KeyboardEvent).key === "Enter" && void this.selectInstruction(ins.id),
-        },
-        h("span.step", {}, String(ins.step)),
-        h("span.text", {}, ins.text),
-        badge,
-      );
-    });
-    this.els.list.replaceChildren(...items);
+    const hasDraft = (ins: InstructionJSON): boolean => !!this.store.readLocal(this.taskKey(), ins.id) || this.serverDrafts.has(String(ins.id));
+    this.els.list.replaceChildren(...instructionItems(t.instructions, this.instruction?.id ?? null, hasDraft, (id) => void this.selectInstruction(id)));
   }
 
   async selectInstruction(id: number | string): Promise<void> {
@@ -509,14 +493,8 @@ export class App {
       box.style.display = "none";
       return;
     }
-    const c = tutorialCheck(this.seedRows, this.editor.rows);
     box.style.display = "block";
-    box.replaceChildren(
-      h("h3", {}, "Tutorial"),
-      h("p", {}, "Try the two edits every demonstration needs, then press “Finish tutorial”."),
-      h(`div.check${c.moved ? ".ok" : ""}`, { testid: "check-moved" }, c.moved ? "✓ " : "○ ", "Select a waypoint and drag an arrow to move it (at least 1 cm)"),
-      h(`div.check${c.toggled ? ".ok" : ""}`, { testid: "check-toggled" }, c.toggled ? "✓ " : "○ ", "Click the gripper to open or close it"),
-    );
+    box.replaceChildren(...tutorialChecklist(tutorialCheck(this.seedRows, this.editor.rows)));
   }
 
   private refreshNext(): void {
@@ -692,52 +670,55 @@ export class App {
   private onKey(ev: KeyboardEvent): void {
     const tag = (ev.target as HTMLElement | null)?.tagName;
     if (tag === "INPUT" || tag === "TEXTAREA") return;
-    if (ev.key === "Escape") {
+    const action = shortcutFor(ev);
+    if (action === null) return;
+    if (action === "escape") {
       if (this.helpEl) this.toggleHelp();
       this.stop();
       return;
     }
-    if (ev.key === "?") {
+    if (action === "help") {
       this.toggleHelp();
       ev.preventDefault();
       return;
     }
     if (this.overlayOpen || this.helpEl || !this.task) return;
-    // A focused button would also "click" on Space/Enter: the shortcut wins, the button lets go.
-    if (tag === "BUTTON" && (ev.key === " " || ev.key.startsWith("Arrow"))) (ev.target as HTMLElement).blur();
-    const mod = ev.ctrlKey || ev.metaKey;
+    // A focused button would also "click" on Space: the shortcut wins, the button lets go.
+    if (tag === "BUTTON") (ev.target as HTMLElement).blur();
+    ev.preventDefault();
     const e = this.editor;
-    if (mod && (ev.key === "z" || ev.key === "Z")) {
-      if (ev.shiftKey) e.redo();
-      else e.undo();
-      ev.preventDefault();
-    } else if (mod && (ev.key === "y" || ev.key === "Y")) {
-      e.redo();
-      ev.preventDefault();
-    } else if (mod) {
-      return;
-    } else if (ev.key === " ") {
-      this.togglePlay();
-      ev.preventDefault();
-    } else if (ev.key === "Delete" || ev.key === "Backspace") {
-      if (e.selected !== null) this.removeWaypoint(e.selected);
-      ev.preventDefault();
-    } else if (ev.key === "ArrowLeft" || ev.key === "ArrowRight") {
-      const dir = ev.key === "ArrowLeft" ? -1 : 1;
-      if (ev.shiftKey) {
+    switch (action) {
+      case "undo":
+        e.undo();
+        break;
+      case "redo":
+        e.redo();
+        break;
+      case "play":
+        this.togglePlay();
+        break;
+      case "remove":
+        if (e.selected !== null) this.removeWaypoint(e.selected);
+        break;
+      case "prevWaypoint":
+      case "nextWaypoint":
+        this.stop();
+        e.setPlayhead(null);
+        e.select(e.selected === null ? 0 : e.selected + (action === "prevWaypoint" ? -1 : 1));
+        break;
+      case "stepBack":
+      case "stepForward": {
         const k = this.shownSample() ?? 0;
         this.stop();
-        this.editor.setPlayhead(k + dir);
-      } else {
-        this.stop();
-        this.editor.setPlayhead(null);
-        e.select(e.selected === null ? 0 : e.selected + dir);
+        e.setPlayhead(k + (action === "stepBack" ? -1 : 1));
+        break;
       }
-      ev.preventDefault();
-    } else if (ev.key === "g" || ev.key === "G") {
-      this.toggleGripper();
-    } else if (ev.key === "r" || ev.key === "R") {
-      this.viewer.resetView();
+      case "gripper":
+        this.toggleGripper();
+        break;
+      case "resetView":
+        this.viewer.resetView();
+        break;
     }
   }
 
