@@ -24,7 +24,7 @@ from app.services import crowd_session as flow
 from app.services import drafts, seeds, submission, tutorial
 from app.services.crowd_errors import CrowdError, Invalid
 from app.services.model_seeds import model_seeder
-from app.services.waypoints import WaypointError, check_waypoints
+from app.services.waypoints import WaypointError, check_waypoints, rows_from_named
 
 
 def problem(exc: CrowdError) -> JSONResponse:
@@ -152,11 +152,10 @@ def post_tutorial(
     ins = flow.instruction_in(flow.tutorial_manual(db, cfg), body.instruction_id)
     issued = seeds.issued_seed(db, row, slot=f"tutorial:i{ins.id}", instruction=ins)
     try:
-        _, seed_rows = check_waypoints(issued.waypoints, min_count=1, name="seed")
         _, edited = check_waypoints(body.waypoints)
     except WaypointError as exc:
         raise Invalid(f"tutorial not passed: {exc}") from None
-    result = tutorial.check(seed_rows, edited)
+    result = tutorial.check(rows_from_named(issued.waypoints), edited)
     if not result.passed:
         raise Invalid(
             f"tutorial not passed yet: {result.failure()}",

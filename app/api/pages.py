@@ -126,11 +126,13 @@ def complete_page(
         )
     doc: dict[str, Any] = flow.completion(row, cfg).as_json()
     done = sum(1 for a in row.assignments if a.state != "open")
-    return TEMPLATES.TemplateResponse(
+    page = TEMPLATES.TemplateResponse(
         request,
         "complete.html",
         {"completion": doc, "done": done, "total": len(row.assignments)},
     )
+    page.headers["Referrer-Policy"] = "no-referrer"
+    return page
 
 
 @router.get("/editor")
@@ -155,4 +157,6 @@ def editor(path: str, request: Request, cfg: CfgDep) -> Response:
             return FileResponse(target, headers={"Cache-Control": cache})
         if path.startswith("assets/"):
             return message_page(request, 404, "Not found", f"No editor file {path}.")
-    return FileResponse(index, media_type="text/html", headers={"Cache-Control": "no-cache"})
+    # the session token is in this page's URL: never send it on in a Referer
+    headers = {"Cache-Control": "no-cache", "Referrer-Policy": "no-referrer"}
+    return FileResponse(index, media_type="text/html", headers=headers)

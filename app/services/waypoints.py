@@ -115,3 +115,11 @@ def named_from_rows(rows: Any) -> list[dict[str, Any]]:
             {"gripper": GRIPPER_NAMES[int(r[0])], "t": r[1:4].tolist(), "q": r[4:8].tolist()}
         )
     return out
+
+
+def rows_from_named(named: list[dict[str, Any]]) -> np.ndarray:
+    """The server's own wire waypoints (a seed) as ``(m, 8)`` rows, without the worker checks."""
+    out = np.zeros((len(named), 8))
+    for i, wp in enumerate(named):
+        out[i] = [GRIPPER_NAMES.index(wp["gripper"]), *wp["t"], *wp["q"]]
+    return out

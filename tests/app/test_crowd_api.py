@@ -256,7 +256,9 @@ def test_pages_landing_and_editor_bundle(db: Any, tmp_path: Any) -> None:
     (dist / "assets" / "app-1234.js").write_text("console.log(1)")
     (tmp_path / "secret.txt").write_text("no")
     with crowd_client(db, crowd_webclient_dist=dist) as c:
-        assert "<title>editor</title>" in c.get("/editor/?session=x").text
+        index = c.get("/editor/?session=x")
+        assert "<title>editor</title>" in index.text
+        assert index.headers["referrer-policy"] == "no-referrer"  # the token is in the URL
         assert "<title>editor</title>" in c.get("/editor/assignment/3").text  # client route
         js = c.get("/editor/assets/app-1234.js")
         assert js.status_code == 200 and "immutable" in js.headers["cache-control"]
