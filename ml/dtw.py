@@ -77,6 +77,7 @@ _G9, _G10, _G11, _G12, _G13, _G14, _G15, _G16 = (
     0.5407003675685916,
 )
 _STRIP = 4  # DP rows advanced together
+_PAD = 3  # spare columns after the packed data and in cost rows (see _cost_rows)
 
 
 @dataclass(frozen=True)
@@ -141,7 +142,12 @@ def _cost_rows(
     pa: np.ndarray, a0: int, nrows: int, pb: np.ndarray, b0: int, mb: int,
     kt: float, kr: float, beta: float, cost: np.ndarray,
 ) -> None:  # fmt: skip
-    """cost[r, j] = c(a_{a0+r}, b_{b0+j}) for r < nrows, j < mb (packed layout, see _pack)."""
+    """cost[r, j] = c(a_{a0+r}, b_{b0+j}) for r < nrows, j < mb (packed layout, see _pack).
+
+    The loop runs to mb rounded up to a multiple of 4 (the vector width), so that no slow
+    scalar remainder runs; the up to 3 extra columns read the next trajectory or the
+    ``_PAD`` spare columns and land in ``cost``'s spare columns, never used."""
+    mb = (mb + 3) & ~3
     # Row views indexed from 0: the compiler can see j >= 0, skips numba's negative-index
     # wraparound, and loads contiguous vectors instead of gathering element by element.
     bx, by, bz = pb[0, b0 : b0 + mb], pb[1, b0 : b0 + mb], pb[2, b0 : b0 + mb]
@@ -330,7 +336,7 @@ def _pairwise_sym(
     n = off.shape[0] - 1
     nopath = np.empty((0, 2), dtype=np.int64)
     for t in prange((n + 1) // 2):
-        cost = np.empty((_STRIP, maxm))
+        cost = np.empty((_STRIP, maxm + _PAD))
         dmat = np.empty((maxm, maxm))
         lmat = np.empty((maxm, maxm), dtype=np.int64)
         for side in range(2):
@@ -359,7 +365,7 @@ def _pairwise_rect(
     nb = offb.shape[0] - 1
     nopath = np.empty((0, 2), dtype=np.int64)
     for i in prange(na):
-        cost = np.empty((_STRIP, maxb))
+        cost = np.empty((_STRIP, maxb + _PAD))
         dmat = np.empty((maxa, maxb))
         lmat = np.empty((maxa, maxb), dtype=np.int64)
         a0 = offa[i]
@@ -384,7 +390,7 @@ def _group_sums(
     for g in prange(bounds.shape[0] - 1):
         lo = bounds[g]
         hi = bounds[g + 1]
-        cost = np.empty((_STRIP, maxm))
+        cost = np.empty((_STRIP, maxm + _PAD))
         dmat = np.empty((maxm, maxm))
         lmat = np.empty((maxm, maxm), dtype=np.int64)
         for x in range(lo, hi):
@@ -405,9 +411,10 @@ def _group_sums(
 class Packed:
     """Trajectories validated once and laid out for the kernel.
 
-    data ``(9, total waypoints)`` float64: rows tx, ty, tz, qx, qy, qz, qw (unit quaternion),
-    w = exp(-gamma ||t||), g; offsets ``(n + 1,)`` int64 (trajectory k is columns
-    ``offsets[k]:offsets[k + 1]``); gamma: the weight decay the rows were made with.
+    data ``(9, total waypoints + 3)`` float64: rows tx, ty, tz, qx, qy, qz, qw (unit
+    quaternion), w = exp(-gamma ||t||), g, then 3 spare columns the kernel may read;
+    offsets ``(n + 1,)`` int64 (trajectory k is columns ``offsets[k]:offsets[k + 1]``);
+    gamma: the weight decay the rows were made with.
     Pass it to :func:`pairwise` / :func:`group_means` instead of a list to skip re-validating.
     """
 
@@ -428,7 +435,7 @@ class Packed:
         offsets = np.zeros(len(idx) + 1, dtype=np.int64)
         np.cumsum(lengths, out=offsets[1:])
         cols = np.repeat(starts - offsets[:-1], lengths) + np.arange(offsets[-1])
-        return Packed(np.ascontiguousarray(self.data[:, cols]), offsets, self.gamma)
+        return Packed(_padded(self.data[:, cols]), offsets, self.gamma)
 
 
 def pack(trajs: Sequence[Any], *, params: DTWParams = DEFAULT_PARAMS, name: str = "A") -> Packed:
@@ -447,7 +454,7 @@ def _as_packed(trajs: Sequence[Any] | Packed, params: DTWParams, name: str) -> P
 
 def _pack(trajs: Sequence[Any], gamma: float, name: str) -> tuple[np.ndarray, np.ndarray]:
     """Validate and pack trajectories column-wise: rows tx, ty, tz, qx, qy, qz, qw (unit),
-    w = exp(-gamma ||t||), g; shape (9, total waypoints). Offsets (n + 1,) int64."""
+    w = exp(-gamma ||t||), g; shape (9, total waypoints + _PAD). Offsets (n + 1,) int64."""
     arrays = [validate(t, name=f"{name}[{i}]") for i, t in enumerate(trajs)]
     if not arrays:
         raise ValueError(f"{name}: no trajectories")
@@ -458,7 +465,17 @@ def _pack(trajs: Sequence[Any], gamma: float, name: str) -> tuple[np.ndarray, np
     packed[8] = flat[:, 0]
     off = np.zeros(len(arrays) + 1, dtype=np.int64)
     np.cumsum([len(a) for a in arrays], out=off[1:])
-    return packed, off
+    return _padded(packed), off
+
+
+def _padded(data: np.ndarray) -> np.ndarray:
+    """``data (9, n)`` plus ``_PAD`` spare columns of a harmless waypoint (origin, identity,
+    open), C-contiguous; the kernel may read them but never uses what it computes from them."""
+    out = np.zeros((9, data.shape[1] + _PAD))
+    out[:, : data.shape[1]] = data
+    out[6, data.shape[1] :] = 1.0  # qw
+    out[7, data.shape[1] :] = 1.0  # weight
+    return out
 
 
 def _scales(params: DTWParams) -> tuple[float, float, float, bool]:
@@ -472,9 +489,10 @@ def local_cost_matrix(a: Any, b: Any, *, params: DTWParams = DEFAULT_PARAMS) -> 
     pa, oa = _pack([a], params.gamma, "a")
     pb, ob = _pack([b], params.gamma, "b")
     kt, kr, beta, _ = _scales(params)
-    cost = np.empty((int(oa[1]), int(ob[1])))
-    _cost_rows(pa, 0, int(oa[1]), pb, 0, int(ob[1]), kt, kr, beta, cost)
-    return cost
+    ma, mb = int(oa[1]), int(ob[1])
+    cost = np.empty((ma, mb + _PAD))
+    _cost_rows(pa, 0, ma, pb, 0, mb, kt, kr, beta, cost)
+    return cost[:, :mb].copy()
 
 
 def dtw_mt(
@@ -490,7 +508,7 @@ def dtw_mt(
     pb, ob = _pack([b], params.gamma, "b")
     ma, mb = int(oa[1]), int(ob[1])
     kt, kr, beta, tool = _scales(params)
-    cost = np.empty((_STRIP, mb))
+    cost = np.empty((_STRIP, mb + _PAD))
     dmat = np.empty((ma, mb))
     lmat = np.empty((ma, mb), dtype=np.int64)
     path = np.empty((ma + mb - 1, 2), dtype=np.int64)
