@@ -70,3 +70,4 @@ def main() -> None:
 import app.cli.data  # noqa: E402, F401
 import app.cli.evaluate  # noqa: E402, F401
 import app.cli.ml  # noqa: E402, F401
+import app.cli.crowd  # noqa: E402, F401
