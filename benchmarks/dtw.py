@@ -4,8 +4,10 @@
     .venv/bin/python benchmarks/dtw.py --quick    # N=1000, m=50 only
 
 Prints one JSON object. With ``--repeat k`` the two N x N runs alternate k times and the best
-wall time of each is kept (fairer on a loaded machine). Both libraries compute each unordered
-pair once; "cells" counts the DP cells of those pairs, N (N - 1) / 2 * m^2. dtaidistance runs
+wall time of each is kept (fairer on a loaded machine); "cells_per_cpu_s" divides by the
+process CPU seconds of all threads instead, a figure that other agents' load disturbs less.
+Both libraries compute each unordered pair once; "cells" counts the DP cells of those pairs,
+N (N - 1) / 2 * m^2. dtaidistance runs
 ``dtw_ndim.distance_matrix_fast`` (OpenMP C, plain 7-D DTW: squared-Euclidean local cost,
 square root of the total, its default) on the same trajectories without the gripper column;
 DTW-MT runs the full metric (gripper, weights, rotation angle, path-length normalisation).
@@ -48,10 +50,17 @@ def random_trajectories(n: int, m: int, seed: int) -> list[np.ndarray]:
     return out
 
 
+CPU_S: list[float] = []  # process CPU seconds of each timed() call, in order
+
+
 def timed(fn, *args, **kwargs) -> tuple[float, object]:
+    """Wall seconds and result of one call; its CPU seconds (all threads) go to CPU_S."""
+    cpu = time.process_time()
     start = time.perf_counter()
     result = fn(*args, **kwargs)
-    return time.perf_counter() - start, result
+    wall = time.perf_counter() - start
+    CPU_S.append(time.process_time() - cpu)
+    return wall, result
 
 
 def main() -> None:
@@ -74,12 +83,14 @@ def main() -> None:
     dtw.pairwise(trajs[:4], trajs[:3])
     dtw_ndim.distance_matrix_fast(plain[:8], 7)
 
-    walls_ours, walls_peer = [], []
+    walls_ours, walls_peer, cpu_ours, cpu_peer = [], [], [], []
     for _ in range(max(1, args.repeat)):  # alternate, so both see the same machine load
         t, ours = timed(dtw.pairwise, trajs)
         walls_ours.append(t)
+        cpu_ours.append(CPU_S[-1])
         t, peer = timed(dtw_ndim.distance_matrix_fast, plain, 7)
         walls_peer.append(t)
+        cpu_peer.append(CPU_S[-1])
     assert np.all(np.isfinite(ours)) and np.all(np.isfinite(peer))  # type: ignore[call-overload]
     t_ours, t_peer = min(walls_ours), min(walls_peer)
 
@@ -95,13 +106,16 @@ def main() -> None:
             "wall_s": round(t_ours, 3),
             "walls_s": [round(t, 3) for t in walls_ours],
             "cells_per_s": round(cells / t_ours),
+            "cells_per_cpu_s": round(cells / min(cpu_ours)),
         },
         "dtaidistance": {
             "function": "dtw_ndim.distance_matrix_fast (7-D, inner_dist='squared euclidean')",
             "wall_s": round(t_peer, 3),
             "walls_s": [round(t, 3) for t in walls_peer],
             "cells_per_s": round(cells / t_peer),
+            "cells_per_cpu_s": round(cells / min(cpu_peer)),
         },
+        "ratio_cpu_dtw_mt_over_dtaidistance": round(min(cpu_peer) / min(cpu_ours), 3),
         "ratio_dtw_mt_over_dtaidistance": round(t_peer / t_ours, 3),
     }
 
