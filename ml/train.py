@@ -112,9 +112,13 @@ class EmbeddingModel:
         previous = torch.get_num_threads()
         if self.config.threads > 0:
             torch.set_num_threads(self.config.threads)
+        # AdaDelta's running averages of tiny squared gradients become subnormal floats, which
+        # make every CPU step (sqrt, add) 100x slower; flushing them to zero changes nothing else
+        torch.set_flush_denormal(True)
         try:
             self._fit(bundle, train_tasks, seed)
         finally:
+            torch.set_flush_denormal(False)
             torch.set_num_threads(previous)
 
     def _fit(self, bundle: Bundle, train_tasks: np.ndarray, seed: int) -> None:
@@ -214,18 +218,23 @@ def train_to_checkpoint(
     seed: int = 0,
     quiet: bool = False,
     device: str = "auto",
+    overrides: dict[str, Any] | None = None,
 ) -> tuple[EmbeddingModel, Any]:
     """Fit ``variant_name`` on every task of ``bundle`` and write a checkpoint directory.
 
     Only the demos the variant learns from are kept (so DTW-MT is computed for them alone);
-    10 % of the tasks are still held out inside the fit for early stopping.
+    10 % of the tasks are still held out inside the fit for early stopping. ``overrides``
+    replaces TrainConfig fields (ValueError on an unknown field or a bad value).
     """
     from ml.checkpoint import save_checkpoint
 
     if variant_name not in VARIANTS:
         raise ValueError(f"unknown variant {variant_name!r}; known: {', '.join(VARIANTS)}")
     model = VARIANTS[variant_name]()
-    model.config = replace(model.config, quiet=quiet, device=device)
+    unknown = set(overrides or {}) - set(TrainConfig.__dataclass_fields__)
+    if unknown:
+        raise ValueError(f"unknown TrainConfig field(s) {', '.join(sorted(unknown))}")
+    model.config = replace(model.config, quiet=quiet, device=device, **(overrides or {}))
     reason = model.unsupported(bundle)
     if reason:
         raise ValueError(f"{variant_name}: {reason}")

@@ -127,19 +127,34 @@ def train_command(
     seed: Annotated[int, typer.Option("--seed", help="Seed of every random choice.")] = 0,
     device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+    settings: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="TrainConfig override KEY=VALUE (JSON value), repeatable; "
+                     "e.g. --set finetune_epochs=40."),
+    ] = None,
 ) -> None:
     """Train the deep multimodal embedding on every task and write a checkpoint directory."""
     from ml.train import VARIANTS, train_to_checkpoint
 
     if variant not in VARIANTS:
         _fail(f"--variant: unknown {variant!r}; known: {', '.join(VARIANTS)}")
+    overrides: dict[str, object] = {}
+    for item in settings or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            _fail(f"--set: expected KEY=VALUE, got {item!r}")
+        try:
+            overrides[key] = json.loads(value)
+        except json.JSONDecodeError:
+            overrides[key] = value
     start = time.perf_counter()
     bundle = _load(features, dataset)
     try:
         model, path = train_to_checkpoint(
-            bundle, out, variant_name=variant, seed=seed, quiet=quiet, device=device
+            bundle, out, variant_name=variant, seed=seed, quiet=quiet, device=device,
+            overrides=overrides,
         )
-    except ValueError as exc:
+    except (ValueError, TypeError) as exc:
         _fail(f"{features or dataset or 'database'}: {exc}")
     summary = {
         "checkpoint": str(path),

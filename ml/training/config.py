@@ -28,11 +28,12 @@ class TrainConfig:
     delta_scale: float = 0.1  # Delta (DTW-MT) -> margin units; 1 margin unit = 10 DTW-MT
     # optimisation (AdaDelta, Zeiler 2012, as in the paper)
     lr: float = 1.0
+    finetune_lr: float | None = None  # AdaDelta lr of the h3 fine-tuning (None: ``lr``)
     rho: float = 0.95
     eps: float = 1e-6
     weight_decay: float = 1e-5
     batch_size: int = 64
-    input_dropout: float = 0.2  # masking noise on P and L while training the hinge stages
+    input_dropout: float = 0.0  # masking noise on P and L while training the hinge stages
     items_per_task: int = 4  # (task, similar demo) items drawn per task and epoch; 0: all
     sda_epochs: int = 30  # per auto-encoder
     sda_corruption: float = 0.2  # masking-noise probability of the de-noising auto-encoders

@@ -83,9 +83,10 @@ def _run_epochs(
     bar: Bar,
     validate: Callable[[], float] | None = None,
     net: EmbeddingNet | None = None,
+    lr: float | None = None,
 ) -> dict[str, list[float]]:
     """Generic AdaDelta loop; with ``validate`` it early-stops and restores the best state."""
-    opt = optimizer(params, cfg)
+    opt = optimizer(params, cfg, lr)
     stage = bar.stage(name, epochs)
     losses: list[float] = []
     scores: list[float] = []
@@ -237,4 +238,4 @@ def finetune(
         return sets.sample_items(r, cfg.items_per_task)
 
     return _run_epochs("fine-tune h3", cfg.finetune_epochs, sample, step,
-                       list(net.parameters()), cfg, rng, bar, check, net)
+                       list(net.parameters()), cfg, rng, bar, check, net, cfg.finetune_lr)

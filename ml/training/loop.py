@@ -16,9 +16,15 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from ml.training.config import TrainConfig
 
 
-def optimizer(params: Iterable[torch.nn.Parameter], cfg: TrainConfig) -> torch.optim.Optimizer:
+def optimizer(
+    params: Iterable[torch.nn.Parameter], cfg: TrainConfig, lr: float | None = None
+) -> torch.optim.Optimizer:
     return torch.optim.Adadelta(
-        list(params), lr=cfg.lr, rho=cfg.rho, eps=cfg.eps, weight_decay=cfg.weight_decay,
+        list(params),
+        lr=cfg.lr if lr is None else lr,
+        rho=cfg.rho,
+        eps=cfg.eps,
+        weight_decay=cfg.weight_decay,
         foreach=True,
     )
 
