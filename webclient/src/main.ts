@@ -1,31 +1,24 @@
 /**
  * Entry point of the crowd editor SPA, served at /editor/?session=TOKEN (GET /start issues the
- * token and redirects here; PLAN.md "Crowd HTTP API").
+ * token and redirects here; PLAN.md "Crowd HTTP API"). This chunk is small on purpose: it asks
+ * for the session and what the first screen needs (core/prefetch.ts) before the browser has to
+ * parse three.js, then loads the editor (ui/boot.ts) as a second chunk.
  */
 
 import "./styles.css";
-import { App } from "./ui/app";
-import { installHooks } from "./ui/hooks";
-import { h } from "./ui/dom";
+import { CrowdApi } from "./core/api";
+import { prefetchFirstScreen } from "./core/prefetch";
 
 const root = document.getElementById("app")!;
 const token = new URLSearchParams(location.search).get("session");
 if (!token) {
-  root.replaceChildren(
-    h(
-      "div.overlay.fatal",
-      { testid: "fatal" },
-      h("div.card", {}, h("h2", {}, "No session"), h("p", {}, "This page needs a session link. Open the task from your marketplace or invite link, which starts at /start."), h("a.button.primary", { href: "/start" }, "Start")),
-    ),
-  );
+  root.innerHTML = `<div class="overlay fatal" data-testid="fatal"><div class="card"><h2>No session</h2>
+    <p>This page needs a session link. Open the task from your marketplace or invite link, which starts at /start.</p>
+    <a class="button primary" href="/start">Start</a></div></div>`;
 } else {
-  const app = new App(root, token);
-  app.mark("boot");
-  // Ask for the session first: the request runs while WebGL starts up.
-  const early = app.api.session();
-  early.then((s) => app.prefetchFor(s)).catch(() => undefined);
-  app.mount();
-  app.mark("mounted");
-  installHooks(app);
-  void app.start(early);
+  const bootAt = Math.round(performance.now());
+  const api = new CrowdApi({ token });
+  const early = api.session();
+  early.then((s) => prefetchFirstScreen(api, s)).catch(() => undefined);
+  void import("./ui/boot").then(({ boot }) => boot(root, api, early, bootAt));
 }

@@ -102,3 +102,34 @@ describe("prefetch", () => {
     expect(calls.length).toBe(2);
   });
 });
+
+describe("shared GETs", () => {
+  it("two concurrent GETs of one path make one request, each reader gets the body", async () => {
+    let calls = 0;
+    let release: () => void = () => undefined;
+    const gate = new Promise<void>((r) => (release = r));
+    const api = new CrowdApi({
+      token: "t",
+      fetch: async () => {
+        calls++;
+        await gate;
+        return reply(200, { drafts: [] });
+      },
+    });
+    const a = api.drafts(3);
+    const b = api.drafts(3);
+    release();
+    expect(await a).toEqual({ drafts: [] });
+    expect(await b).toEqual({ drafts: [] });
+    expect(calls).toBe(1);
+    await api.drafts(3);
+    expect(calls).toBe(2);
+  });
+
+  it("never shares writes", async () => {
+    let calls = 0;
+    const api = new CrowdApi({ token: "t", fetch: async () => (calls++, reply(200, { rev: 1, saved_at: "x" })) });
+    await Promise.all([api.saveDraft(1, 2, { waypoints: [], rev: 1 }), api.saveDraft(1, 2, { waypoints: [], rev: 1 })]);
+    expect(calls).toBe(2);
+  });
+});

@@ -111,6 +111,16 @@ export function backoffMs(attempt: number): number {
   return Math.min(15000, 500 * 2 ** (attempt - 1));
 }
 
+/** GET paths of the crowd API, shared by the requests and the prefetch (so the two match). */
+export const paths = {
+  session: "/api/v1/crowd/session",
+  tutorial: "/api/v1/crowd/tutorial",
+  assignment: (id: number | string): string => `/api/v1/crowd/assignments/${id}`,
+  drafts: (id: number | string): string => `/api/v1/crowd/assignments/${id}/drafts`,
+  seed: (id: number | string, instruction: number | string): string =>
+    `/api/v1/crowd/assignments/${id}/seed?instruction_id=${encodeURIComponent(String(instruction))}`,
+};
+
 export type Fetch = (input: string, init?: RequestInit) => Promise<Response>;
 
 export interface ApiOptions {
@@ -146,7 +156,13 @@ export class CrowdApi {
   private readonly sleep: (ms: number) => Promise<void>;
   readonly base: string;
 
+  /** Told about each retry of a transient failure, and when a retried request got through. */
+  onRetry: ((info: RetryInfo) => void) | undefined;
+  onRecovered: ((what: string) => void) | undefined;
+
   constructor(private readonly opts: ApiOptions) {
+    this.onRetry = opts.onRetry;
+    this.onRecovered = opts.onRecovered;
     this.fetchFn = opts.fetch ?? ((input, init) => fetch(input, init));
     this.sleep = opts.sleep ?? ((ms) => new Promise((r) => setTimeout(r, ms)));
     this.base = opts.base ?? "";
@@ -156,21 +172,26 @@ export class CrowdApi {
     return this.opts.token;
   }
 
-  private readonly prefetched = new Map<string, Promise<Response>>();
+  /**
+   * GETs in flight, and prefetched answers nobody has read yet: a second GET of the same path
+   * shares the first one's response (each reader gets a clone) instead of downloading again.
+   */
+  private readonly shared = new Map<string, { p: Promise<Response>; prefetch: boolean }>();
 
   /**
-   * Start a GET now and keep its response for the first `request` of the same path, so the
-   * page can ask for what it will need while it is still building the viewer. Resolves to a
+   * Start a GET now and keep its response for the first `request` of the same path, so the page
+   * can ask for what it will need while the rest of the app is still loading. Resolves to a
    * clone the caller may read.
    */
   async prefetch(path: string): Promise<Response> {
-    let p = this.prefetched.get(path);
-    if (!p) {
-      p = this.request("GET", path);
-      p.catch(() => this.prefetched.delete(path));
-      this.prefetched.set(path, p);
+    let e = this.shared.get(path);
+    if (!e) {
+      e = { p: this.send("GET", path, undefined, 6, path), prefetch: true };
+      const entry = e;
+      e.p.catch(() => this.shared.get(path) === entry && this.shared.delete(path));
+      this.shared.set(path, e);
     }
-    return (await p).clone();
+    return (await e.p).clone();
   }
 
   /**
@@ -179,15 +200,27 @@ export class CrowdApi {
    */
   async request(method: string, path: string, body?: unknown, { maxAttempts = 6, what = "" } = {}): Promise<Response> {
     const label = what || `${method} ${path}`;
-    const early = method === "GET" && body === undefined ? this.prefetched.get(path) : undefined;
-    if (early) {
-      this.prefetched.delete(path);
+    if (method !== "GET" || body !== undefined) return this.send(method, path, body, maxAttempts, label);
+    const have = this.shared.get(path);
+    if (have) {
+      if (have.prefetch) this.shared.delete(path); // a prefetched answer serves one reader
       try {
-        return await early;
+        return (await have.p).clone();
       } catch {
-        /* the early try failed: ask again below, with the normal retries */
+        /* the shared try failed: ask again with this caller's retries */
       }
     }
+    const p = this.send(method, path, body, maxAttempts, label);
+    const entry = { p, prefetch: false };
+    this.shared.set(path, entry);
+    const done = (): void => {
+      if (this.shared.get(path) === entry) this.shared.delete(path);
+    };
+    p.then(done, done);
+    return (await p).clone();
+  }
+
+  private async send(method: string, path: string, body: unknown, maxAttempts: number, label: string): Promise<Response> {
     for (let attempt = 1; ; attempt++) {
       let err: ApiError;
       try {
@@ -202,7 +235,7 @@ export class CrowdApi {
           credentials: "same-origin",
         });
         if (res.ok) {
-          if (attempt > 1) this.opts.onRecovered?.(label);
+          if (attempt > 1) this.onRecovered?.(label);
           return res;
         }
         err = await toApiError(res);
@@ -212,7 +245,7 @@ export class CrowdApi {
       }
       if (!err.transient || attempt >= maxAttempts) throw err;
       const delayMs = backoffMs(attempt);
-      this.opts.onRetry?.({ attempt, delayMs, error: err, what: label });
+      this.onRetry?.({ attempt, delayMs, error: err, what: label });
       await this.sleep(delayMs);
     }
   }
@@ -223,7 +256,7 @@ export class CrowdApi {
   }
 
   session(): Promise<SessionJSON> {
-    return this.json("GET", "/api/v1/crowd/session", undefined, { what: "loading your session" });
+    return this.json("GET", paths.session, undefined, { what: "loading your session" });
   }
 
   finishWalkthrough(): Promise<SessionJSON> {
@@ -231,7 +264,7 @@ export class CrowdApi {
   }
 
   tutorial(): Promise<TaskJSON> {
-    return this.json("GET", "/api/v1/crowd/tutorial", undefined, { what: "loading the tutorial" });
+    return this.json("GET", paths.tutorial, undefined, { what: "loading the tutorial" });
   }
 
   submitTutorial(body: { instruction_id: number | string; seed: NamedWaypoint[]; waypoints: NamedWaypoint[] }): Promise<SessionJSON> {
@@ -239,16 +272,15 @@ export class CrowdApi {
   }
 
   assignment(id: number | string): Promise<TaskJSON> {
-    return this.json("GET", `/api/v1/crowd/assignments/${id}`, undefined, { what: "loading the task" });
+    return this.json("GET", paths.assignment(id), undefined, { what: "loading the task" });
   }
 
   seed(assignmentId: number | string, instructionId: number | string): Promise<SeedJSON> {
-    const q = encodeURIComponent(String(instructionId));
-    return this.json("GET", `/api/v1/crowd/assignments/${assignmentId}/seed?instruction_id=${q}`, undefined, { what: "loading the starting trajectory" });
+    return this.json("GET", paths.seed(assignmentId, instructionId), undefined, { what: "loading the starting trajectory" });
   }
 
   drafts(assignmentId: number | string): Promise<{ drafts: DraftJSON[] }> {
-    return this.json("GET", `/api/v1/crowd/assignments/${assignmentId}/drafts`, undefined, { what: "loading your drafts" });
+    return this.json("GET", paths.drafts(assignmentId), undefined, { what: "loading your drafts" });
   }
 
   saveDraft(assignmentId: number | string, instructionId: number | string, body: { waypoints: NamedWaypoint[]; rev: number }): Promise<{ rev: number; saved_at: string }> {

@@ -8,7 +8,7 @@
  * the manual on the right, the edit bar under the viewer.
  */
 
-import { CrowdApi, ApiError, type InstructionJSON, type PartJSON, type SessionJSON, type TaskJSON } from "../core/api";
+import { ApiError, type CrowdApi, type InstructionJSON, type PartJSON, type SessionJSON, type TaskJSON } from "../core/api";
 import { jointMotion, jointTrack, type Articulation } from "../core/articulation";
 import type { DecodedCloud } from "../core/cloud";
 import { InsertWaypointCommand, RemoveWaypointCommand, SetGripperCommand, SetPoseCommand, SetTrajectoryCommand } from "../core/commands";
@@ -89,12 +89,13 @@ export class App {
     loading: h("div.loading", { testid: "loading" }, "Loading…"),
   };
 
-  constructor(private readonly root: HTMLElement, token: string) {
-    this.api = new CrowdApi({
-      token,
-      onRetry: (i) => this.status.set("offline", `${i.error.status === 0 ? "Offline" : `Server error (${i.error.status})`} while ${i.what} — retrying in ${Math.round(i.delayMs / 100) / 10} s`),
-      onRecovered: (what) => this.status.set("ok", `Back online (${what})`, { sticky: false }),
-    });
+  constructor(
+    private readonly root: HTMLElement,
+    api: CrowdApi,
+  ) {
+    this.api = api;
+    api.onRetry = (i) => this.status.set("offline", `${i.error.status === 0 ? "Offline" : `Server error (${i.error.status})`} while ${i.what} — retrying in ${Math.round(i.delayMs / 100) / 10} s`);
+    api.onRecovered = (what) => this.status.set("ok", `Back online (${what})`, { sticky: false });
     this.autosaver = new Autosaver({
       store: this.store,
       save: (a, i, body) => (this.taskKind === "tutorial" ? Promise.resolve({ rev: body.rev }) : this.api.saveDraft(a, i, body)),
@@ -125,6 +126,7 @@ export class App {
     const header = h("header.top", {}, h("div.brand", {}, "Robobarista"), e.title, h("span.grow"), e.progress, this.status.root, e.help);
     this.root.replaceChildren(header, e.banner, h("main.layout", {}, left, right));
     this.viewer = new Viewer(e.viewer);
+    this.viewer.warmUp();
     this.viewer.events = {
       onDragStart: () => {
         this.stop();
@@ -157,19 +159,6 @@ export class App {
   }
 
   // ---------------------------------------------------------------- session flow
-
-  /**
-   * Ask for the first task, its scene cloud and drafts as soon as the session is known, while
-   * the viewer is still being built (main.ts); loadTask then finds the answers waiting.
-   */
-  async prefetchFor(s: SessionJSON): Promise<void> {
-    const v = viewFor(s);
-    if (v.kind === "complete") return;
-    const path = v.kind === "assignment" ? `/api/v1/crowd/assignments/${v.assignmentId}` : "/api/v1/crowd/tutorial";
-    const task = (await (await this.api.prefetch(path)).json()) as TaskJSON;
-    void this.api.prefetch(task.object.cloud_url).catch(() => undefined);
-    if (v.kind === "assignment") void this.api.prefetch(`/api/v1/crowd/assignments/${task.id}/drafts`).catch(() => undefined);
-  }
 
   /** `early` is the session request main.ts started before the viewer was built. */
   async start(early?: Promise<SessionJSON>): Promise<void> {

@@ -113,7 +113,8 @@ export class Viewer {
     new ResizeObserver(() => this.resize()).observe(container);
     this.resize();
     const loop = (): void => {
-      if (this.needsRender) {
+      // Nothing is drawn before the first cloud: an empty frame would only delay the data.
+      if (this.needsRender && this.cloud) {
         this.needsRender = false;
         this.renderer.render(this.scene, this.camera);
         this.frames++;
@@ -121,6 +122,42 @@ export class Viewer {
       requestAnimationFrame(loop);
     };
     requestAnimationFrame(loop);
+  }
+
+  /**
+   * Compile the shader programs the first real frame will need (coloured points, the accent
+   * points, the gripper, both gizmos, the trail) while the page is still waiting for its data,
+   * so that the frame which makes the editor ready does not pay for them. Programs are cached by
+   * material parameters, so the real objects reuse these.
+   */
+  warmUp(): void {
+    const geo = new THREE.BufferGeometry();
+    geo.setAttribute("position", new THREE.BufferAttribute(new Float32Array(3), 3));
+    geo.setAttribute("color", new THREE.BufferAttribute(new Uint8Array(3), 3, true));
+    const dummies = [
+      new THREE.Points(geo, new THREE.PointsMaterial({ size: 0.004, vertexColors: true, sizeAttenuation: true })),
+      new THREE.Points(geo, new THREE.PointsMaterial({ color: ACCENT, size: 0.006, sizeAttenuation: true })),
+    ];
+    this.scene.add(...dummies);
+    const wasVisible = this.gripper.group.visible;
+    this.gripper.group.visible = true;
+    this.move.attach(this.gripper.group);
+    this.turn.attach(this.gripper.group);
+    this.trail.update([{ pose: { t: [0, 0, 0], q: [0, 0, 0, 1] }, g: 0, waypoint: 0 }], 0);
+    this.renderer.compile(this.scene, this.camera);
+    this.move.detach();
+    this.turn.detach();
+    this.gripper.group.visible = wasVisible;
+    this.scene.remove(...dummies);
+    // The dummy materials are kept (not disposed): disposing would release the programs again.
+    this.warmMaterials = dummies.map((d) => d.material as THREE.Material);
+    this.requestRender();
+  }
+
+  private warmMaterials: THREE.Material[] = [];
+
+  get warmedUp(): boolean {
+    return this.warmMaterials.length > 0;
   }
 
   requestRender(): void {
