@@ -39,9 +39,18 @@ export class EditBar {
     this.cursor = h("div.playhead");
     this.insertBtn = h("button.bubble.insert", { testid: "editbar-insert", title: "Add a waypoint here", "aria-label": "Add waypoint" }, "+");
     this.removeBtn = h("button.bubble.remove", { testid: "editbar-remove", title: "Remove this waypoint", "aria-label": "Remove waypoint" }, "−");
-    this.track = h("div.track", { testid: "editbar-track" }, this.marks, this.cursor, this.insertBtn, this.removeBtn);
+    // Marks, cursor and bubbles share one inset box, so a fraction means the same x for all.
+    this.track = h("div.track", { testid: "editbar-track" }, h("div.inner", {}, this.marks, this.cursor, this.insertBtn, this.removeBtn));
     this.label = h("div.editbar-label", { testid: "editbar-label" });
-    this.root = h("div.editbar", { testid: "editbar" }, this.playBtn, h("div.track-wrap", {}, this.track, this.label));
+    const legend = h(
+      "div.legend",
+      { "aria-hidden": "true" },
+      h("span.key.open", {}, "open"),
+      h("span.key.closed", {}, "closed"),
+      h("span.key.holding", {}, "holding"),
+      h("span.key.interp", {}, "path"),
+    );
+    this.root = h("div.editbar", { testid: "editbar" }, this.playBtn, h("div.track-wrap", {}, this.track, h("div.editbar-foot", {}, this.label, legend)));
 
     this.insertBtn.addEventListener("click", (e) => {
       e.stopPropagation();
