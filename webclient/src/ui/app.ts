@@ -228,7 +228,8 @@ export class App {
   // ---------------------------------------------------------------- tasks
 
   private taskKey(): string {
-    return this.taskKind === "tutorial" ? "tutorial" : String(this.task?.id ?? "");
+    // Tutorial drafts are per session (its id is always 0); assignment ids are unique anyway.
+    return this.taskKind === "tutorial" ? `tutorial-${this.api.token.slice(0, 16)}` : String(this.task?.id ?? "");
   }
 
   async loadTask(kind: TaskKind, id: number | string, preview: boolean): Promise<void> {
@@ -610,7 +611,7 @@ export class App {
       if (this.taskKind === "tutorial") {
         this.status.set("saving", "Checking your tutorial…");
         const s = await this.api.submitTutorial({ instruction_id: ins.id, seed: toNamed(this.seedRows), waypoints });
-        this.store.clearLocal("tutorial", ins.id);
+        this.store.clearLocal(this.taskKey(), ins.id);
         this.status.set("ok", "Tutorial passed — on to the real tasks!", { sticky: false });
         await this.route(s);
         return;
