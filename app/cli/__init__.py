@@ -67,7 +67,7 @@ def main() -> None:
 
 # Command modules (each registers its commands on `cli` when imported): one plain
 # `import app.cli.<module>` line each (noqa E402, F401), a form import sorting keeps apart.
+import app.cli.crowd  # noqa: E402, F401
 import app.cli.data  # noqa: E402, F401
 import app.cli.evaluate  # noqa: E402, F401
 import app.cli.ml  # noqa: E402, F401
-import app.cli.crowd  # noqa: E402, F401
