@@ -151,7 +151,8 @@ class EmbeddingModel:
                     run["h2_pl"] = embedding.pretrain_pl(net, t, sets, cfg, crng, bar)
                     run["h2_tau"] = embedding.pretrain_tau(net, t, sets, cfg, crng, bar)
                 run["h3"] = embedding.finetune(net, t, sets, cfg, crng, bar, validate=validate)
-                score = embedding.validation_score(net, t) if validate else float("nan")
+                keep = embedding.library_mask(sets, cfg, device)
+                score = embedding.validation_score(net, t, keep) if validate else float("nan")
                 run["val_dtw_mt"] = score
                 history[f"thresholds_{c}"] = run
                 if best is None or (validate and score < best[0]):
@@ -164,6 +165,8 @@ class EmbeddingModel:
         self.val_score = None if not validate else float(best[0])
         self.history = history
         self.library = data.lib_all.copy()
+        if cfg.library == "trusted" and cfg.noise_handling:
+            self.library = self.library[data.lib_all_star_dist < self.thresholds[0]]
         self.library_emb = self.embed_demos(bundle, self.library)
         self.counts = {
             "train_tasks": int(len(np.unique(train_tasks))),

@@ -44,7 +44,8 @@ class TrainConfig:
     eval_every: int = 2  # epochs between validation scores
     val_fraction: float = 0.1  # of the training tasks (grouped by object), for early stopping
     min_val_tasks: int = 3  # below this many held-out tasks, no early stopping
-    library: str = "all"  # "all": every training demonstration; "similar": only those in some T_S
+    library: str = "trusted"  # "trusted": with noise handling, only demos within t_S of their
+    #                           own task's tau* (the noisy ones are never transferred); "all"
     device: str = "auto"  # "auto" (CUDA when present), "cpu", "cuda"
     quiet: bool = False  # no progress bar
     threads: int = 1  # torch CPU threads during a fit (small matrices: 1 is fastest); 0: default
@@ -55,8 +56,8 @@ class TrainConfig:
             raise ValueError(f"pretrain must be one of {PRETRAIN_MODES}, got {self.pretrain!r}")
         if self.train_sources not in TRAIN_SOURCES:
             raise ValueError(f"train_sources must be one of {TRAIN_SOURCES}")
-        if self.library not in ("all", "similar"):
-            raise ValueError("library must be 'all' or 'similar'")
+        if self.library not in ("all", "trusted"):
+            raise ValueError("library must be 'all' or 'trusted'")
         if not self.thresholds:
             raise ValueError("thresholds needs at least one (t_S, t_D) pair")
         for ts, td in self.thresholds:

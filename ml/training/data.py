@@ -35,6 +35,7 @@ class FitData:
     lib_task: np.ndarray  # (K,) local fit-task index of each lib demo
     star: np.ndarray  # (nf,) local lib index of each fit task's consensus demo (-1: none)
     val_ref: np.ndarray  # (nv,) bundle demo index of each held-out task's consensus demo
+    lib_all_star_dist: np.ndarray  # (len(lib_all),) DTW-MT of each to its own task's tau*
     D_lib: np.ndarray  # (K, K) float32 DTW-MT between lib demos
     D_val: np.ndarray  # (K, nv) float32 DTW-MT between lib demos and held-out references
 
@@ -49,6 +50,7 @@ class Sets:
     dissimilar: np.ndarray  # (nf, K) bool, T_i,D
     task_delta: np.ndarray  # (nf, nf) float32 Delta between tasks' reference trajectories
     has_demo: np.ndarray  # (nf,) bool, tasks with at least one similar demo
+    trusted: np.ndarray  # (K,) bool, lib demos in their own task T_S (all without noise handling)
 
     def sample_items(self, rng: np.random.Generator, per_task: int) -> np.ndarray:
         """Indices into ``item_*`` for one epoch: up to ``per_task`` random items per task."""
@@ -127,6 +129,11 @@ def prepare(
         members = np.flatnonzero(lib_task == k)
         if len(members):
             star[k] = members[consensus(D, lib[members])]
+    star_dist = np.zeros(len(lib_all), dtype=np.float32)
+    for t in np.unique(bundle.demo_task[lib_all]):
+        rows = np.flatnonzero(bundle.demo_task[lib_all] == t)
+        members = lib_all[rows]
+        star_dist[rows] = D[members[consensus(D, members)], members]
     val_ref = np.zeros(len(val_tasks), dtype=np.int64)
     for k, t in enumerate(val_tasks):
         members = np.flatnonzero(allowed & (bundle.demo_task == t))
@@ -139,6 +146,7 @@ def prepare(
         lib_task=lib_task,
         star=star,
         val_ref=val_ref,
+        lib_all_star_dist=star_dist,
         D_lib=np.ascontiguousarray(D[np.ix_(lib, lib)], dtype=np.float32),
         D_val=np.ascontiguousarray(D[np.ix_(lib, val_ref)], dtype=np.float32),
     )
@@ -169,4 +177,5 @@ def make_sets(data: FitData, cfg: TrainConfig, t_s: float, t_d: float) -> Sets:
         dissimilar=dissimilar & ~similar,
         task_delta=np.asarray(task_delta, dtype=np.float32),
         has_demo=similar.any(axis=1),
+        trusted=similar[data.lib_task, np.arange(len(data.lib))],
     )

@@ -193,13 +193,25 @@ def pretrain_tau(
                        rng, bar)
 
 
-def validation_score(net: EmbeddingNet, t: Tensors) -> float:
-    """Mean DTW-MT from each held-out task's top-1 lib demo to its consensus reference."""
+def validation_score(net: EmbeddingNet, t: Tensors, keep: torch.Tensor | None = None) -> float:
+    """Mean DTW-MT from each held-out task's top-1 lib demo to its consensus reference.
+
+    ``keep`` (K,) bool restricts the candidates (the trusted library)."""
     with torch.no_grad():
         x = net.embed_pl(t.p_val, t.l_val)
         e = net.embed_traj(t.tau)
-        best = (x @ e.T).argmax(dim=1)  # (nv,)
+        score = x @ e.T
+        if keep is not None:
+            score = score.masked_fill(~keep[None, :], NEG_INF)
+        best = score.argmax(dim=1)  # (nv,)
         return float(t.D_val[best, torch.arange(len(best), device=best.device)].mean())
+
+
+def library_mask(sets: Sets, cfg: TrainConfig, device: torch.device) -> torch.Tensor | None:
+    """The lib demos a prediction may return: the trusted ones with noise handling."""
+    if cfg.library == "trusted" and cfg.noise_handling:
+        return torch.as_tensor(sets.trusted, device=device)
+    return None
 
 
 def finetune(
@@ -233,7 +245,8 @@ def finetune(
         values = _margin(t.D_lib[k, j], cfg) + (x * e_neg).sum(1) - (x * e_pos).sum(1)
         return _hinge(values, ok)
 
-    check = (lambda: validation_score(net, t)) if validate else None
+    keep = library_mask(sets, cfg, device)
+    check = (lambda: validation_score(net, t, keep)) if validate else None
     def sample(r: np.random.Generator) -> np.ndarray:
         return sets.sample_items(r, cfg.items_per_task)
 
