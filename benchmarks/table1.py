@@ -7,7 +7,8 @@ Generates ``ml.synthetic.paper_sized(seed)`` (about 116 objects, 249 parts, 250 
 builds its feature bundle, cross-validates the models by object fold (ml/evaluate.py) and
 prints the evaluation JSON (plus wall time and the machine's load average) on stdout; the
 report directory gets Table 1, the accuracy-threshold plot and the t-SNE figures. ``--bundle``
-caches the bundle (.npz) between runs. Timings depend on the machine; the load average is
+caches the bundle (.npz) and ``--distances`` its all-pairs DTW-MT (.npy, spot-checked against
+``ml.dtw`` when loaded) between runs. Timings depend on the machine; the load average is
 printed with them.
 
 Rows can be run in separate processes (``--models a,b``, each printing its JSON) and merged:
@@ -45,6 +46,9 @@ def main() -> None:
     ap.add_argument("--report", type=Path, default=None)
     ap.add_argument("--bundle", type=Path, default=None, help="cache of the feature bundle")
     ap.add_argument("--keep-going", action="store_true")
+    ap.add_argument(
+        "--distances", type=Path, default=None, help="cache (.npy) of the all-pairs DTW-MT"
+    )
     ap.add_argument("--merge", type=Path, nargs="+", default=None, help="JSONs to merge")
     ap.add_argument("--tsne-from", type=Path, default=None, help="report dir with t-SNE PNGs")
     args = ap.parse_args()
@@ -61,6 +65,8 @@ def main() -> None:
         bundle = bundle_from_dataset(paper_sized(seed=args.seed))
         if args.bundle is not None:
             save_bundle(bundle, args.bundle)
+    if args.distances is not None:
+        cached_distances(bundle, args.distances)
     prepared = time.perf_counter()
     ev = evaluate.cross_validate(
         bundle,
@@ -89,6 +95,30 @@ def main() -> None:
             train_tasks=ev.splits[0].train_tasks,
         )
     print(json.dumps(out, indent=2))
+
+
+def cached_distances(bundle, path: Path, *, checks: int = 64) -> None:
+    """Load (or compute and save) the bundle's all-pairs DTW-MT; spot-check a loaded cache.
+
+    A cache is only trusted when ``checks`` random entries equal ``ml.dtw.dtw_mt`` of the
+    bundle's scoring trajectories now (so a stale cache from other data or code is refused).
+    """
+    import numpy as np
+
+    from ml.dtw import dtw_mt
+
+    if not path.exists():
+        np.save(path, bundle.demo_distances())
+        return
+    D = np.load(path, allow_pickle=False)
+    if D.shape != (bundle.n_demos, bundle.n_demos):
+        raise SystemExit(f"{path}: shape {D.shape} does not match {bundle.n_demos} demos")
+    rng = np.random.default_rng(0)
+    for i, j in rng.integers(0, bundle.n_demos, size=(checks, 2)):
+        want = dtw_mt(bundle.dense(int(i)), bundle.dense(int(j))) if i != j else 0.0
+        if abs(float(D[i, j]) - want) > 1e-3 * max(1.0, want):
+            raise SystemExit(f"{path}: stale cache (entry {i},{j}: {D[i, j]} != {want})")
+    bundle._cache["demo_dtw"] = D.astype(np.float32)
 
 
 def merge(paths: list[Path], report_dir: Path | None, tsne_from: Path | None) -> None:

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from ml.baselines.deep_nets import ConcatScorer, MultimodalScorer, Scorer, score_all, score_pairs
+from ml.baselines.deep_nets import ConcatScorer, MultimodalScorer, Scorer, score_all
 from ml.baselines.library import consensus_of, demo_distances, demos_of, split_validation
 from ml.features import trajectory_vectors_from_fixed
 
@@ -45,7 +45,12 @@ class DeepScoringModel:
 
     requires: frozenset[str] = frozenset()
 
-    def __init__(self, *, multimodal: bool, noise_handling: bool) -> None:
+    def __init__(
+        self, *, multimodal: bool, noise_handling: bool, max_epochs: int = MAX_EPOCHS
+    ) -> None:
+        if max_epochs < 1:
+            raise ValueError(f"max_epochs must be >= 1, got {max_epochs}")
+        self.max_epochs = max_epochs
         self.multimodal = multimodal
         self.noise_handling = noise_handling
         base = "deep_multimodal_no_embedding" if multimodal else "deep_no_embedding"
@@ -121,19 +126,23 @@ class DeepScoringModel:
         best = (np.inf, {k: v.clone() for k, v in net.state_dict().items()}, 0)
         stale = 0
         epoch = 0
-        for epoch in range(1, MAX_EPOCHS + 1):
+        for epoch in range(1, self.max_epochs + 1):
             net.train()
+            order = rng.permutation(len(tasks))
             for start in range(0, len(tasks), BATCH_TASKS):
-                idx = rng.permutation(len(tasks))[start : start + BATCH_TASKS]
+                idx = order[start : start + BATCH_TASKS]
                 rows, cols, ys = [], [], []
-                for i in idx:
+                for b, i in enumerate(idx):
                     for mask, y, n in ((pos[i], 1.0, POS), (neg[i], 0.0, NEG)):
                         choice = rng.choice(np.flatnonzero(mask), size=n)
-                        rows.extend([i] * n)
+                        rows.extend([b] * n)
                         cols.extend(choice.tolist())
                         ys.extend([y] * n)
                 r, c = torch.tensor(rows), torch.tensor(cols)
-                logits = score_pairs(net, p_all[r], l_all[r], tau_lib[c])
+                sel = torch.from_numpy(idx)
+                # query half once per task of the batch, trajectory half per triple (exact)
+                q = net.query(p_all[sel], l_all[sel])
+                logits = net.head(q[r] + net.library(tau_lib[c]))
                 loss = loss_fn(logits, torch.tensor(ys))
                 opt.zero_grad()
                 loss.backward()
@@ -149,7 +158,7 @@ class DeepScoringModel:
                 stale = 0
             else:
                 stale += 1
-                if stale >= PATIENCE and epoch >= MIN_EPOCHS:
+                if stale >= PATIENCE and epoch >= min(MIN_EPOCHS, self.max_epochs):
                     break
         if val_truth is None:
             return net, np.nan, epoch

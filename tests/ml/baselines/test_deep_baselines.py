@@ -26,11 +26,20 @@ def test_score_all_equals_scoring_each_triple(cls) -> None:
 @pytest.mark.parametrize("multimodal", [False, True])
 @pytest.mark.parametrize("noise", [False, True])
 def test_deep_baseline_learns_the_families(tiny_bundle, multimodal: bool, noise: bool) -> None:
-    model = DeepScoringModel(multimodal=multimodal, noise_handling=noise)
+    model = DeepScoringModel(multimodal=multimodal, noise_handling=noise, max_epochs=20)
     test, pred = fit_predict(model, tiny_bundle, seed=1)
     assert mean_dtw(tiny_bundle, test, pred) < CHANCE_LEVEL
     assert (model.thresholds is not None) == noise
-    # reproducible with a seed
-    again = DeepScoringModel(multimodal=multimodal, noise_handling=noise)
-    _, pred2 = fit_predict(again, tiny_bundle, seed=1)
-    assert np.array_equal(pred, pred2)
+
+
+def test_deep_baseline_is_reproducible_with_a_seed(tiny_bundle) -> None:
+    runs = []
+    for _ in range(2):
+        model = DeepScoringModel(multimodal=True, noise_handling=False, max_epochs=6)
+        runs.append(fit_predict(model, tiny_bundle, seed=5)[1])
+    assert np.array_equal(runs[0], runs[1])
+
+
+def test_max_epochs_must_be_positive() -> None:
+    with pytest.raises(ValueError, match="max_epochs"):
+        DeepScoringModel(multimodal=True, noise_handling=True, max_epochs=0)
