@@ -14,6 +14,7 @@ import type { DecodedCloud } from "../core/cloud";
 import { InsertWaypointCommand, RemoveWaypointCommand, SetGripperCommand, SetPoseCommand, SetTrajectoryCommand } from "../core/commands";
 import { Autosaver, DraftStore, chooseStart, type SaveState, type ServerDraft } from "../core/drafts";
 import { TrajectoryEditor } from "../core/editor";
+import { Player } from "../core/player";
 import type { Command } from "../core/history";
 import { IDENTITY_FRAME, rowToWorld, worldToRow, type Frame, type Pose } from "../core/frames";
 import { nearPoints, toggledState } from "../core/gripper";
@@ -30,7 +31,6 @@ import { StatusLine } from "./status";
 
 type TaskKind = "tutorial" | "assignment";
 
-const PLAY_SAMPLES_PER_S = 24;
 
 export class App {
   readonly editor = new TrajectoryEditor();
@@ -61,7 +61,7 @@ export class App {
   private partPoints: Float32Array | null = null;
   private joint: number[] = [];
   private worldSamples: Pose[] = [];
-  private playTimer: ReturnType<typeof setInterval> | null = null;
+  readonly player = new Player(this.editor);
   private dragSeq = 0;
   private helpEl: HTMLElement | null = null;
   private overlayOpen = false;
@@ -146,6 +146,10 @@ export class App {
     e.next.addEventListener("click", () => void this.nextAssignment());
     e.next.style.display = "none";
 
+    this.player.changed.add((on) => {
+      this.editbar.setPlaying(on);
+      this.refreshPose();
+    });
     this.editor.changed.add((reason) => this.onTrajectoryChanged(reason));
     this.editor.selectionChanged.add(() => this.refreshPose());
     this.editor.playheadChanged.add(() => this.refreshPose());
@@ -570,30 +574,15 @@ export class App {
   // ---------------------------------------------------------------- playback
 
   get playing(): boolean {
-    return this.playTimer !== null;
+    return this.player.playing;
   }
 
   togglePlay(): void {
-    if (this.playing) return this.stop();
-    const n = this.editor.samples.length;
-    if (n < 2) return;
-    let k = this.editor.playhead !== null && this.editor.playhead < n - 1 ? this.editor.playhead : 0;
-    this.editbar.setPlaying(true);
-    this.playTimer = setInterval(() => {
-      this.editor.setPlayhead(k);
-      k++;
-      if (k >= this.editor.samples.length) this.stop();
-    }, 1000 / PLAY_SAMPLES_PER_S);
-    this.refreshPose();
+    this.player.toggle();
   }
 
   stop(): void {
-    if (!this.playTimer) return;
-    clearInterval(this.playTimer);
-    this.playTimer = null;
-    this.editbar.setPlaying(false);
-    this.editor.setPlayhead(null);
-    this.refreshPose();
+    this.player.stop();
   }
 
   // ---------------------------------------------------------------- submit
