@@ -20,6 +20,7 @@ The latent SSVM adds phi(l, z) = phi(l) (x) [joint-type one-hot] and phi(p, tau,
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -37,6 +38,15 @@ CUBE_VOXEL_M = VOXEL_SIZES_M[1]
 CELLS = GRID_CELLS**3
 
 
+def _fit_isomap(iso: Isomap, x: np.ndarray) -> np.ndarray:
+    """Fit and transform; a disconnected neighbour graph is joined by scikit-learn (it warns
+    that it does, and about editing a sparse matrix meanwhile; expected here)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", category=sp.SparseEfficiencyWarning)
+        warnings.filterwarnings("ignore", message="The number of connected components")
+        return iso.fit_transform(x)
+
+
 class TrajectoryEmbedding:
     """phi(tau): standardise the trajectory vectors, Isomap to ``D_TAU``, unit variance."""
 
@@ -51,7 +61,7 @@ class TrajectoryEmbedding:
         self.mean, self.scale = x.mean(0), 1.0 / np.maximum(x.std(0), 1e-3)
         k = min(N_NEIGHBORS, len(x) - 1)
         self.iso = Isomap(n_neighbors=k, n_components=min(D_TAU, len(x) - 1))
-        y = self.iso.fit_transform((x - self.mean) * self.scale)
+        y = _fit_isomap(self.iso, (x - self.mean) * self.scale)
         self.out_scale = 1.0 / np.maximum(y.std(0), 1e-9)
         return self
 
@@ -102,7 +112,7 @@ class PartTrajectoryEmbedding:
     def fit(self, cube: sp.csr_matrix) -> PartTrajectoryEmbedding:
         k = min(N_NEIGHBORS, cube.shape[0] - 1)
         self.iso = Isomap(n_neighbors=k, n_components=min(D_PTAU, cube.shape[0] - 1))
-        y = self.iso.fit_transform(cube.toarray())
+        y = _fit_isomap(self.iso, cube.toarray())
         self.out_scale = 1.0 / np.maximum(y.std(0), 1e-9)
         return self
 
