@@ -38,7 +38,8 @@ class TrainConfig:
     sda_epochs: int = 30  # per auto-encoder
     sda_corruption: float = 0.2  # masking-noise probability of the de-noising auto-encoders
     sda_sparsity: float = 1e-3  # L1 weight on the hidden activations
-    pretrain_epochs: int = 40  # h2,pl and h2,tau metric pre-training, each
+    pretrain_epochs: int = 40  # h2,pl metric pre-training
+    pretrain_tau_epochs: int = 40  # h2,tau metric pre-training
     finetune_epochs: int = 120  # h3 fine-tuning, at most
     patience: int = 20  # epochs without a better validation score before stopping
     eval_every: int = 2  # epochs between validation scores

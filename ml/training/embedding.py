@@ -160,7 +160,7 @@ def pretrain_tau(
     """Pre-train h2,tau with the duplicated weight-shared layer and the most violating tau'."""
     tr = net.traj
     n_items = len(sets.item_task)
-    if n_items == 0 or cfg.pretrain_epochs == 0:
+    if n_items == 0 or cfg.pretrain_tau_epochs == 0:
         return {"loss": [], "val": []}
     device = t.p.device
     dissimilar = torch.as_tensor(sets.dissimilar, device=device)
@@ -189,7 +189,7 @@ def pretrain_tau(
         return _hinge(values, ok)
 
     params = [*tr.l1.parameters(), *tr.l2.parameters()]
-    return _run_epochs("pre-train h2,tau", cfg.pretrain_epochs, sample, step, params, cfg,
+    return _run_epochs("pre-train h2,tau", cfg.pretrain_tau_epochs, sample, step, params, cfg,
                        rng, bar)
 
 

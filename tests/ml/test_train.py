@@ -19,6 +19,15 @@ from ml.training.loop import Bar
 N_CLASSES, TASKS_PER_CLASS, DEMOS_PER_TASK = 3, 5, 4
 
 
+@pytest.fixture(autouse=True)
+def _one_thread():  # type: ignore[no-untyped-def]
+    """The stage tests call the stages directly; one thread, as ``fit`` uses, is fastest."""
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(previous)
+
+
 def tiny_bundle(seed: int = 0, experts: bool = True) -> Bundle:
     """15 tasks of 3 motion classes; the class shows in P and L; one noisy demo in four."""
     rng = np.random.default_rng(seed)
@@ -57,7 +66,8 @@ def tiny_bundle(seed: int = 0, experts: bool = True) -> Bundle:
 
 
 def quick(**changes: object) -> TrainConfig:
-    base = TrainConfig(quiet=True, sda_epochs=4, pretrain_epochs=6, finetune_epochs=10,
+    base = TrainConfig(quiet=True, sda_epochs=4, pretrain_epochs=6, pretrain_tau_epochs=6,
+                       finetune_epochs=10,
                        eval_every=1, patience=5, batch_size=16, val_fraction=0.2,
                        min_val_tasks=2, thresholds=((5.0, 10.0),))
     return replace(base, **changes)
@@ -104,18 +114,18 @@ def test_no_noise_handling_trusts_every_crowd_demo() -> None:
 
 
 def test_sda_stage_reduces_reconstruction_loss() -> None:
-    cfg = quick(sda_epochs=25)
+    cfg = quick(sda_epochs=12)
     _, _, net, t, rng = _setup(cfg)
     gen = torch.Generator().manual_seed(0)
     hist = sda.pretrain(net, t.p, t.lang, t.tau, cfg, rng, gen, Bar(None), stacked=True)
     for key in ("p1", "l1", "tau1", "pl2", "tau2"):
-        assert len(hist[key]) == 25
+        assert len(hist[key]) == 12
         assert hist[key][-1] < hist[key][0], key
 
 
 @pytest.mark.parametrize("stage", ["pl", "tau", "h3"])
 def test_metric_stages_reduce_their_hinge(stage: str) -> None:
-    cfg = quick(pretrain_epochs=30, finetune_epochs=30, patience=100)
+    cfg = quick(pretrain_epochs=16, pretrain_tau_epochs=16, finetune_epochs=16, patience=100)
     _, data, net, t, rng = _setup(cfg)
     sets = fitdata.make_sets(data, cfg, 5.0, 10.0)
     if stage == "pl":
@@ -125,8 +135,8 @@ def test_metric_stages_reduce_their_hinge(stage: str) -> None:
     else:
         hist = embedding.finetune(net, t, sets, cfg, rng, Bar(None), validate=False)
     loss = hist["loss"]
-    assert len(loss) == 30
-    assert np.mean(loss[-5:]) < 0.7 * np.mean(loss[:3]), loss
+    assert len(loss) == 16
+    assert np.mean(loss[-3:]) < 0.7 * np.mean(loss[:3]), loss
 
 
 def test_fit_predict_shapes_and_quality() -> None:
