@@ -137,24 +137,31 @@ def _asin(h: float) -> float:
     return h + h * (y * p)
 
 
+@njit(cache=True, error_model="numpy")
+def _columns(pb: np.ndarray, b0: int, mb: int) -> tuple[np.ndarray, ...]:
+    """The 9 packed rows of trajectory b as 1-D views ``[b0, b0 + mb4)``, mb4 = mb rounded
+    up to a multiple of 4 (the vector width; the up to 3 extra columns read the next
+    trajectory or the ``_PAD`` spare columns, and what is computed from them is never used).
+
+    Views indexed from 0 let the compiler see j >= 0: no negative-index wraparound, so the
+    cost loop loads contiguous vectors instead of gathering element by element. Made once
+    per pair, not once per strip."""
+    e = b0 + ((mb + 3) & ~3)
+    return (
+        pb[0, b0:e], pb[1, b0:e], pb[2, b0:e], pb[3, b0:e], pb[4, b0:e],
+        pb[5, b0:e], pb[6, b0:e], pb[7, b0:e], pb[8, b0:e],
+    )  # fmt: skip
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _cost_rows(
-    pa: np.ndarray, a0: int, nrows: int, pb: np.ndarray, b0: int, mb: int,
+    pa: np.ndarray, a0: int, nrows: int, cols: tuple[np.ndarray, ...],
     kt: float, kr: float, beta: float, cost: np.ndarray,
 ) -> None:  # fmt: skip
-    """cost[r, j] = c(a_{a0+r}, b_{b0+j}) for r < nrows, j < mb (packed layout, see _pack).
-
-    The loop runs to mb rounded up to a multiple of 4 (the vector width), so that no slow
-    scalar remainder runs; the up to 3 extra columns read the next trajectory or the
-    ``_PAD`` spare columns and land in ``cost``'s spare columns, never used."""
-    mb = (mb + 3) & ~3
-    # Row views indexed from 0: the compiler can see j >= 0, skips numba's negative-index
-    # wraparound, and loads contiguous vectors instead of gathering element by element.
-    bx, by, bz = pb[0, b0 : b0 + mb], pb[1, b0 : b0 + mb], pb[2, b0 : b0 + mb]
-    bqx, bqy, bqz, bqw = (
-        pb[3, b0 : b0 + mb], pb[4, b0 : b0 + mb], pb[5, b0 : b0 + mb], pb[6, b0 : b0 + mb]
-    )  # fmt: skip
-    bwt, bg = pb[7, b0 : b0 + mb], pb[8, b0 : b0 + mb]
+    """cost[r, j] = c(a_{a0+r}, b_j) for r < nrows and every column of ``cols`` (from
+    ``_columns``: b's rows tx, ty, tz, qx, qy, qz, qw, w, g)."""
+    bx, by, bz, bqx, bqy, bqz, bqw, bwt, bg = cols
+    mb = bx.shape[0]
     for r in range(nrows):
         k = a0 + r
         ax, ay, az = pa[0, k], pa[1, k], pa[2, k]
@@ -183,7 +190,8 @@ def _fill(
 ) -> float:  # fmt: skip
     """Fill the DP matrix ``dmat[:ma, :mb]`` for one pair; returns D(m_A, m_B)."""
     # Row 0.
-    _cost_rows(pa, a0, 1, pb, b0, mb, kt, kr, beta, cost)
+    cols = _columns(pb, b0, mb)
+    _cost_rows(pa, a0, 1, cols, kt, kr, beta, cost)
     acc = 0.0
     for j in range(mb):
         if tool:
@@ -196,7 +204,7 @@ def _fill(
     i = 1
     while i < ma:
         nr = min(_STRIP, ma - i)
-        _cost_rows(pa, a0 + i, nr, pb, b0, mb, kt, kr, beta, cost)
+        _cost_rows(pa, a0 + i, nr, cols, kt, kr, beta, cost)
         for r in range(nr):  # first column
             if tool:
                 dmat[i + r, 0] = cost[r, 0] + col
@@ -491,7 +499,7 @@ def local_cost_matrix(a: Any, b: Any, *, params: DTWParams = DEFAULT_PARAMS) -> 
     kt, kr, beta, _ = _scales(params)
     ma, mb = int(oa[1]), int(ob[1])
     cost = np.empty((ma, mb + _PAD))
-    _cost_rows(pa, 0, ma, pb, 0, mb, kt, kr, beta, cost)
+    _cost_rows(pa, 0, ma, _columns(pb, 0, mb), kt, kr, beta, cost)
     return cost[:, :mb].copy()
 
 
