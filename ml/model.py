@@ -99,9 +99,13 @@ class TrajectoryTower(nn.Module):
     def h1(self, tau: torch.Tensor) -> torch.Tensor:
         return torch.relu(self.l1(self.normalise(tau)))
 
+    def project(self, tau: torch.Tensor) -> torch.Tensor:
+        """The h2,tau embedding layer before its ReLU, (B, h2_tau): what pre-training compares."""
+        return self.l2(self.h1(tau))
+
     def h2(self, tau: torch.Tensor) -> torch.Tensor:
         """h2,tau: (B, h2_tau)."""
-        return torch.relu(self.l2(self.h1(tau)))
+        return torch.relu(self.project(tau))
 
     def forward(self, tau: torch.Tensor) -> torch.Tensor:
         """(B, Ntau) -> h3 (B, M)."""

@@ -9,8 +9,13 @@ search uses the similarity alone.
 h2,pl  l' = argmax_l sim(Phi_P(p_i), Phi_L(l)) + alpha Delta(tau_l, tau*_i)
        L = [Delta(tau*_i, tau_l') + sim(Phi_P(p_i), Phi_L(l')) - sim(Phi_P(p_i), Phi_L(l_i))]_+
 h2,tau the duplicated, weight-shared layer: anchor tau_j in T_i,S, positive another member of
-       T_i,S, tau' = argmax_{T_i,D} sim(h2(tau_j), h2(tau)) + alpha Delta(tau_j, tau)
-       L = [Delta(tau_j, tau') + sim(h2(tau_j), h2(tau')) - sim(h2(tau_j), h2(tau_pos))]_+
+       T_i,S, tau' = argmax_{T_i,D} sim(z(tau_j), z(tau)) + alpha Delta(tau_j, tau)
+       L = [Delta(tau_j, tau') + sim(z(tau_j), z(tau')) - sim(z(tau_j), z(tau_pos))]_+
+
+Both pre-training stages compare the embedding layers' outputs *before* their ReLU (Phi_P,
+Phi_L and z = W2,tau h1,tau + b): with ReLU outputs, the cheapest way to make the dot product of
+two dissimilar trajectories small is to switch units off, and units that die there stay dead
+through fine-tuning (on the synthetic benchmark, 3 folds: 0.74 accuracy with ReLU outputs, 0.76 without).
 h3     tau' = argmax_{T_i,D} sim(x_i, tau) + alpha Delta(tau_j, tau), for each tau_j in T_i,S
        L = [Delta(tau', tau_j) + sim(x_i, tau') - sim(x_i, tau_j)]_+
 
@@ -179,12 +184,12 @@ def pretrain_tau(
         it = torch.as_tensor(idx, device=device)
         ti, a = item_task[it], item_demo[it]
         pos = torch.as_tensor(positive[idx], device=device)
-        h_a = tr.h2(t.tau[a])
+        h_a = tr.project(t.tau[a])
         with torch.no_grad():
-            h_all = tr.h2(t.tau)
+            h_all = tr.project(t.tau)
             score = h_a @ h_all.T + (cfg.alpha * t.D_lib[a] if cfg.loss_augmented else 0.0)
             k, ok = _mine(score, dissimilar[ti])
-        h_pos, h_neg = tr.h2(t.tau[pos]), tr.h2(t.tau[k])
+        h_pos, h_neg = tr.project(t.tau[pos]), tr.project(t.tau[k])
         values = _margin(t.D_lib[a, k], cfg) + (h_a * h_neg).sum(1) - (h_a * h_pos).sum(1)
         return _hinge(values, ok)
 
