@@ -15,7 +15,8 @@ h2,tau the duplicated, weight-shared layer: anchor tau_j in T_i,S, positive anot
 Both pre-training stages compare the embedding layers' outputs *before* their ReLU (Phi_P,
 Phi_L and z = W2,tau h1,tau + b): with ReLU outputs, the cheapest way to make the dot product of
 two dissimilar trajectories small is to switch units off, and units that die there stay dead
-through fine-tuning (on the synthetic benchmark, 3 folds: 0.74 accuracy with ReLU outputs, 0.76 without).
+through fine-tuning (synthetic benchmark, 3 folds: accuracy 0.74 with ReLU outputs, 0.76
+without).
 h3     tau' = argmax_{T_i,D} sim(x_i, tau) + alpha Delta(tau_j, tau), for each tau_j in T_i,S
        L = [Delta(tau', tau_j) + sim(x_i, tau') - sim(x_i, tau_j)]_+
 
