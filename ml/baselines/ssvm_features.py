@@ -237,9 +237,9 @@ def kinematic_features(
             theta = np.unwrap(np.arctan2(inplane @ v, inplane @ u), axis=1)
             radius = np.linalg.norm(inplane, axis=2)
             near = grasp & (np.abs(off) < PLANE_PROXIMITY_M) & (radius > MIN_RADIUS_M)
-            big = np.where(near, theta, np.nan)
-            with np.errstate(all="ignore"):
-                swept = np.nan_to_num(np.nanmax(big, 1) - np.nanmin(big, 1))
+            hi = np.where(near, theta, -np.inf).max(axis=1)
+            lo = np.where(near, theta, np.inf).min(axis=1)
+            swept = np.where(near.any(axis=1), hi - lo, 0.0)
             # the gripper may also turn in place (a knob): its rotation about the axis
             turned = np.abs(
                 ((rel @ a) * (rotating & (np.abs(off[:, 1:]) < PLANE_PROXIMITY_M))).sum(1)
