@@ -37,7 +37,9 @@ class FitData:
     val_ref: np.ndarray  # (nv,) bundle demo index of each held-out task's consensus demo
     lib_all_star_dist: np.ndarray  # (len(lib_all),) DTW-MT of each to its own task's tau*
     D_lib: np.ndarray  # (K, K) float32 DTW-MT between lib demos
-    D_val: np.ndarray  # (K, nv) float32 DTW-MT between lib demos and held-out references
+    D_val: np.ndarray  # (K, nv) float32 held-out score of each lib demo for each held-out task:
+    #                    DTW-MT to the task's consensus tau* with noise handling; without it
+    #                    (every crowd demo trusted) the mean DTW-MT to all of the task's demos
 
 
 @dataclass
@@ -129,6 +131,13 @@ def prepare(
         members = np.flatnonzero(lib_task == k)
         if len(members):
             star[k] = members[consensus(D, lib[members])]
+    val_scores = np.zeros((len(lib), len(val_tasks)), dtype=np.float64)
+    for k, t in enumerate(val_tasks):
+        members = np.flatnonzero(allowed & (bundle.demo_task == t))
+        if cfg.noise_handling:
+            val_scores[:, k] = D[lib, members[consensus(D, members)]]
+        else:
+            val_scores[:, k] = D[np.ix_(lib, members)].mean(axis=1)
     star_dist = np.zeros(len(lib_all), dtype=np.float32)
     for t in np.unique(bundle.demo_task[lib_all]):
         rows = np.flatnonzero(bundle.demo_task[lib_all] == t)
@@ -148,7 +157,7 @@ def prepare(
         val_ref=val_ref,
         lib_all_star_dist=star_dist,
         D_lib=np.ascontiguousarray(D[np.ix_(lib, lib)], dtype=np.float32),
-        D_val=np.ascontiguousarray(D[np.ix_(lib, val_ref)], dtype=np.float32),
+        D_val=np.ascontiguousarray(val_scores, dtype=np.float32),
     )
 
 
