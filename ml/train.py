@@ -16,6 +16,18 @@ A fit runs, in order (``TrainConfig.pretrain``):
 Steps 2-3 run once per candidate (t_S, t_D) pair of ``TrainConfig.thresholds``; the pair with
 the best held-out score is kept. Everything is seeded (numpy and torch) so the same bundle,
 tasks and seed give the same network; CUDA is used when present (``device="auto"``).
+
+Choices where the paper is silent (each a TrainConfig field):
+
+- Delta in the margins is DTW-MT x ``delta_scale`` (0.1), so a margin unit is 10 DTW-MT and the
+  LMNN-like baseline's constant margin of 1 is on the same scale; alpha = 1 in the search.
+- An epoch draws ``items_per_task`` (4) of each task's (task, similar demo) pairs; the data
+  augmentation of T_S makes the full product too large for the CPU budget.
+- Held-out score: mean DTW-MT of the top-1 trajectory to the held-out task's consensus tau*
+  (crowd-only, like the training data); without noise handling, to all of its demos.
+- With noise handling the library that predictions come from holds only *trusted* demos
+  (within t_S of their own task's tau*): a demo the consensus rejects is never transferred.
+- Pre-training compares the embedding layers before their ReLU (ml/training/embedding.py).
 """
 
 from __future__ import annotations
