@@ -49,6 +49,9 @@ def main() -> None:
     ap.add_argument(
         "--distances", type=Path, default=None, help="cache (.npy) of the all-pairs DTW-MT"
     )
+    ap.add_argument(
+        "--threads", type=int, default=None, help="torch and BLAS threads (default: library's)"
+    )
     ap.add_argument("--merge", type=Path, nargs="+", default=None, help="JSONs to merge")
     ap.add_argument("--tsne-from", type=Path, default=None, help="report dir with t-SNE PNGs")
     args = ap.parse_args()
@@ -56,6 +59,12 @@ def main() -> None:
         merge(args.merge, args.report, args.tsne_from)
         return
 
+    if args.threads is not None:  # several runs side by side: avoid oversubscribed OpenMP
+        import torch
+        from threadpoolctl import threadpool_limits
+
+        torch.set_num_threads(args.threads)
+        threadpool_limits(args.threads)
     started = time.perf_counter()
     if args.bundle is not None and args.bundle.exists():
         bundle = load_bundle(args.bundle)
@@ -84,6 +93,7 @@ def main() -> None:
         "evaluate_s": round(done - prepared, 1),
         "load_average": list(os.getloadavg()),
         "cpus": os.cpu_count(),
+        "threads": args.threads,
         "machine": platform.processor() or platform.machine(),
     }
     if args.report is not None:
