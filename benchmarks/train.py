@@ -42,8 +42,19 @@ def main() -> None:
     else:
         gen_s = 0.0
     exe = Path(sys.executable).with_name("robobarista")
-    cmd = [str(exe), "train", "--dataset", str(data_dir), "--out", str(work / "ckpt"),
-           "--variant", args.variant, "--seed", str(args.seed), "--quiet"]
+    cmd = [
+        str(exe),
+        "train",
+        "--dataset",
+        str(data_dir),
+        "--out",
+        str(work / "ckpt"),
+        "--variant",
+        args.variant,
+        "--seed",
+        str(args.seed),
+        "--quiet",
+    ]
     load_before = os.getloadavg()
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True)
@@ -54,19 +65,24 @@ def main() -> None:
         raise SystemExit(proc.returncode)
     usage = resource.getrusage(resource.RUSAGE_CHILDREN)
     summary = json.loads(proc.stdout.strip().splitlines()[-1])
-    print(json.dumps({
-        "benchmark": "train",
-        "command": " ".join(cmd),
-        "wall_s": round(wall, 2),
-        "cpu_s": round(usage.ru_utime + usage.ru_stime, 2),
-        "peak_rss_mib": round(usage.ru_maxrss / 1024, 1),
-        "target_s": 120,
-        "dataset_generation_s": round(gen_s, 2),
-        "train_summary": summary,
-        "cpus": os.cpu_count(),
-        "load_average_before": [round(x, 2) for x in load_before],
-        "load_average_after": [round(x, 2) for x in load_after],
-    }, indent=2))
+    print(
+        json.dumps(
+            {
+                "benchmark": "train",
+                "command": " ".join(cmd),
+                "wall_s": round(wall, 2),
+                "cpu_s": round(usage.ru_utime + usage.ru_stime, 2),
+                "peak_rss_mib": round(usage.ru_maxrss / 1024, 1),
+                "target_s": 120,
+                "dataset_generation_s": round(gen_s, 2),
+                "train_summary": summary,
+                "cpus": os.cpu_count(),
+                "load_average_before": [round(x, 2) for x in load_before],
+                "load_average_after": [round(x, 2) for x in load_after],
+            },
+            indent=2,
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -123,8 +123,12 @@ class Bundle:
         if self.T_dense.shape[1] != 8:
             raise ValueError(f"T_dense must be (k, 8), got {self.T_dense.shape}")
         _check_trajectories(self.T_dense[None], "T_dense")
-        off = _length(_int(self.T_dense_offsets, "T_dense_offsets"), self.n_demos + 1,
-                      "T_dense_offsets", "demos + 1")
+        off = _length(
+            _int(self.T_dense_offsets, "T_dense_offsets"),
+            self.n_demos + 1,
+            "T_dense_offsets",
+            "demos + 1",
+        )
         if off[0] != 0 or off[-1] != len(self.T_dense) or np.any(np.diff(off) < 1):
             raise ValueError(
                 "T_dense_offsets must start at 0, end at len(T_dense) and grow by >= 1"
@@ -224,8 +228,10 @@ def _int(arr: Any, name: str) -> np.ndarray:
     if a.ndim != 1:
         raise ValueError(f"{name} must be 1-D, got shape {a.shape}")
     integral = np.issubdtype(a.dtype, np.integer)
-    if a.size and not integral and (
-        not np.issubdtype(a.dtype, np.floating) or not np.all(a == np.round(a))
+    if (
+        a.size
+        and not integral
+        and (not np.issubdtype(a.dtype, np.floating) or not np.all(a == np.round(a)))
     ):
         raise ValueError(f"{name} must hold integers, got dtype {a.dtype}")
     return a.astype(np.int64)
@@ -349,7 +355,8 @@ def bundle_from_dataset(
     L = vocab.transform([i.text for i in ds.instructions])
     task_index = {ins.id: k for k, ins in enumerate(ds.instructions)}
     kept = [
-        d for d in ds.demonstrations
+        d
+        for d in ds.demonstrations
         if d.source in sources and d.status not in exclude_status and d.instruction in task_index
     ]
     T = np.zeros((len(kept), features.M_WAYPOINTS, 8), dtype=np.float64)

@@ -61,8 +61,7 @@ class Checkpoint:
 def _versions() -> dict[str, str]:
     from importlib.metadata import PackageNotFoundError, version
 
-    out = {"python": platform.python_version(), "numpy": np.__version__,
-           "torch": torch.__version__}
+    out = {"python": platform.python_version(), "numpy": np.__version__, "torch": torch.__version__}
     try:
         out["robobarista"] = version("robobarista")
     except PackageNotFoundError:
@@ -70,8 +69,13 @@ def _versions() -> dict[str, str]:
     return out
 
 
-def save_checkpoint(model: Any, bundle: Bundle, out_dir: str | os.PathLike[str],
-                    *, extra_meta: dict[str, Any] | None = None) -> Path:
+def save_checkpoint(
+    model: Any,
+    bundle: Bundle,
+    out_dir: str | os.PathLike[str],
+    *,
+    extra_meta: dict[str, Any] | None = None,
+) -> Path:
     """Write a fitted ``ml.train.EmbeddingModel`` and its library to ``out_dir`` atomically."""
     net = model._require()
     out = Path(out_dir)
@@ -86,19 +90,29 @@ def save_checkpoint(model: Any, bundle: Bundle, out_dir: str | os.PathLike[str],
         "net": asdict(net.cfg),
         "vocabulary": [] if bundle.vocabulary is None else bundle.vocabulary.tolist(),
         "vocabulary_in_training": int(net.pl.in_mask_l.sum().item()),
-        "thresholds": None if model.thresholds is None else
-        {"t_s": model.thresholds[0], "t_d": model.thresholds[1]},
-        "feature_spec": {**FEATURE_SPEC, "n_p": int(bundle.P.shape[1]),
-                         "n_l": int(bundle.L.shape[1]), "m": int(bundle.T.shape[1])},
-        "training": {**model.counts, "bundle_sha256": bundle_hash(bundle),
-                     "bundle_tasks": bundle.n_tasks, "bundle_demos": bundle.n_demos},
+        "thresholds": None
+        if model.thresholds is None
+        else {"t_s": model.thresholds[0], "t_d": model.thresholds[1]},
+        "feature_spec": {
+            **FEATURE_SPEC,
+            "n_p": int(bundle.P.shape[1]),
+            "n_l": int(bundle.L.shape[1]),
+            "m": int(bundle.T.shape[1]),
+        },
+        "training": {
+            **model.counts,
+            "bundle_sha256": bundle_hash(bundle),
+            "bundle_tasks": bundle.n_tasks,
+            "bundle_demos": bundle.n_demos,
+        },
         "metrics": {"val_dtw_mt": model.val_score},
         "library": {"size": int(len(lib))},
         "versions": _versions(),
         **(extra_meta or {}),
     }
-    demo_ids = (bundle.demo_ids[lib] if bundle.demo_ids is not None
-                else np.array([str(j) for j in lib]))
+    demo_ids = (
+        bundle.demo_ids[lib] if bundle.demo_ids is not None else np.array([str(j) for j in lib])
+    )
     arrays: dict[str, np.ndarray] = {
         "embeddings": np.asarray(model.library_emb, dtype=np.float32),
         "demo_ids": np.asarray(demo_ids, dtype=str),
@@ -160,8 +174,14 @@ def load_checkpoint(path: str | os.PathLike[str], *, device: str = "cpu") -> Che
     if "dense" in arrays:
         off = arrays["dense_offsets"]
         dense = [arrays["dense"][off[k] : off[k + 1]] for k in range(len(off) - 1)]
-    ck = Checkpoint(net=net, meta=meta, embeddings=arrays["embeddings"],
-                    demo_ids=arrays["demo_ids"], trajectories=arrays["trajectories"], dense=dense)
+    ck = Checkpoint(
+        net=net,
+        meta=meta,
+        embeddings=arrays["embeddings"],
+        demo_ids=arrays["demo_ids"],
+        trajectories=arrays["trajectories"],
+        dense=dense,
+    )
     if len(ck.embeddings) != len(ck.demo_ids) or len(ck.embeddings) != len(ck.trajectories):
         raise ValueError(f"{root / LIBRARY_FILE}: library arrays have different lengths")
     return ck

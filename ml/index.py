@@ -183,8 +183,22 @@ class EmbeddingIndex:
             p_val = self._ones[: len(p_idx)]
         if l_val is None:
             l_val = self._ones[: len(l_idx)]
-        best, _ = _query(self.w1p, self.b1p, p_idx, p_val, self.w1l, self.b1l, l_idx, l_val,
-                         self._w2pt, self._w2lt, self.b2p, self._w3t, self.b3, self._lib_t)
+        best, _ = _query(
+            self.w1p,
+            self.b1p,
+            p_idx,
+            p_val,
+            self.w1l,
+            self.b1l,
+            l_idx,
+            l_val,
+            self._w2pt,
+            self._w2lt,
+            self.b2p,
+            self._w3t,
+            self.b3,
+            self._lib_t,
+        )
         return int(best)
 
     def _use_faiss(self) -> bool:
@@ -204,4 +218,3 @@ class EmbeddingIndex:
 def warm_up(index: EmbeddingIndex) -> None:
     """Compile the single-query kernel (numba caches it on disk after the first time)."""
     index.query_sparse(np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64))
-

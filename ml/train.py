@@ -75,12 +75,13 @@ def _tensors(
     )
 
 
-def init_net(bundle: Bundle, train_tasks: np.ndarray, lib: np.ndarray, tau: np.ndarray,
-             cfg: TrainConfig) -> EmbeddingNet:
+def init_net(
+    bundle: Bundle, train_tasks: np.ndarray, lib: np.ndarray, tau: np.ndarray, cfg: TrainConfig
+) -> EmbeddingNet:
     """A fresh network sized for ``bundle``, with input masks and trajectory statistics."""
-    net = EmbeddingNet(EmbeddingConfig(
-        n_p=bundle.P.shape[1], n_l=bundle.L.shape[1], n_tau=tau.shape[1], **cfg.net
-    ))
+    net = EmbeddingNet(
+        EmbeddingConfig(n_p=bundle.P.shape[1], n_l=bundle.L.shape[1], n_tau=tau.shape[1], **cfg.net)
+    )
     seen_p = (bundle.P[train_tasks] != 0).any(axis=0)
     seen_l = (bundle.L[train_tasks] != 0).any(axis=0)
     if not seen_l.any():
@@ -91,8 +92,11 @@ def init_net(bundle: Bundle, train_tasks: np.ndarray, lib: np.ndarray, tau: np.n
         net.pl.in_mask_p.copy_(torch.as_tensor(seen_p, dtype=torch.float32))
         net.pl.in_mask_l.copy_(torch.as_tensor(seen_l, dtype=torch.float32))
         net.traj.in_mean.copy_(torch.as_tensor(mean, dtype=torch.float32))
-        net.traj.in_scale.copy_(torch.as_tensor(np.where(std > 1e-6, 1.0 / np.maximum(std, 1e-6),
-                                                         0.0), dtype=torch.float32))
+        net.traj.in_scale.copy_(
+            torch.as_tensor(
+                np.where(std > 1e-6, 1.0 / np.maximum(std, 1e-6), 0.0), dtype=torch.float32
+            )
+        )
     return net
 
 
@@ -148,8 +152,9 @@ class EmbeddingModel:
         with progress_bar(cfg.quiet) as bar:
             if cfg.pretrain in ("ours", "sda"):
                 gen = torch.Generator(device="cpu").manual_seed(seed)
-                history["sda"] = sda.pretrain(net, t.p, t.lang, t.tau, cfg, rng, gen, bar,
-                                              stacked=cfg.pretrain == "sda")
+                history["sda"] = sda.pretrain(
+                    net, t.p, t.lang, t.tau, cfg, rng, gen, bar, stacked=cfg.pretrain == "sda"
+                )
             base = copy.deepcopy(net.state_dict())
             pairs = cfg.thresholds if (cfg.noise_handling and validate) else cfg.thresholds[:1]
             best: tuple[float, int, dict[str, Any], dict[str, Any]] | None = None

@@ -129,8 +129,11 @@ def train_command(
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
     settings: Annotated[
         list[str] | None,
-        typer.Option("--set", help="TrainConfig override KEY=VALUE (JSON value), repeatable; "
-                     "e.g. --set finetune_epochs=40."),
+        typer.Option(
+            "--set",
+            help="TrainConfig override KEY=VALUE (JSON value), repeatable; "
+            "e.g. --set finetune_epochs=40.",
+        ),
     ] = None,
 ) -> None:
     """Train the deep multimodal embedding on every task and write a checkpoint directory."""
@@ -151,7 +154,12 @@ def train_command(
     bundle = _load(features, dataset)
     try:
         model, path = train_to_checkpoint(
-            bundle, out, variant_name=variant, seed=seed, quiet=quiet, device=device,
+            bundle,
+            out,
+            variant_name=variant,
+            seed=seed,
+            quiet=quiet,
+            device=device,
             overrides=overrides,
         )
     except (ValueError, TypeError) as exc:

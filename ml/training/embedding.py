@@ -153,11 +153,16 @@ def pretrain_pl(
         values = _margin(delta[ti, k], cfg) + (zp * zl_neg).sum(1) - (zp * zl_i).sum(1)
         return _hinge(values, ok)
 
-    params = [*pl.l1_p.parameters(), *pl.l1_l.parameters(), *pl.l2_p.parameters(),
-              *pl.l2_l.parameters()]
+    params = [
+        *pl.l1_p.parameters(),
+        *pl.l1_l.parameters(),
+        *pl.l2_p.parameters(),
+        *pl.l2_l.parameters(),
+    ]
     every = np.arange(len(items))
-    return _run_epochs("pre-train h2,pl", cfg.pretrain_epochs, lambda r: every, step, params,
-                       cfg, rng, bar)
+    return _run_epochs(
+        "pre-train h2,pl", cfg.pretrain_epochs, lambda r: every, step, params, cfg, rng, bar
+    )
 
 
 def pretrain_tau(
@@ -195,8 +200,9 @@ def pretrain_tau(
         return _hinge(values, ok)
 
     params = [*tr.l1.parameters(), *tr.l2.parameters()]
-    return _run_epochs("pre-train h2,tau", cfg.pretrain_tau_epochs, sample, step, params, cfg,
-                       rng, bar)
+    return _run_epochs(
+        "pre-train h2,tau", cfg.pretrain_tau_epochs, sample, step, params, cfg, rng, bar
+    )
 
 
 def validation_score(net: EmbeddingNet, t: Tensors, keep: torch.Tensor | None = None) -> float:
@@ -253,8 +259,20 @@ def finetune(
 
     keep = library_mask(sets, cfg, device)
     check = (lambda: validation_score(net, t, keep)) if validate else None
+
     def sample(r: np.random.Generator) -> np.ndarray:
         return sets.sample_items(r, cfg.items_per_task)
 
-    return _run_epochs("fine-tune h3", cfg.finetune_epochs, sample, step,
-                       list(net.parameters()), cfg, rng, bar, check, net, cfg.finetune_lr)
+    return _run_epochs(
+        "fine-tune h3",
+        cfg.finetune_epochs,
+        sample,
+        step,
+        list(net.parameters()),
+        cfg,
+        rng,
+        bar,
+        check,
+        net,
+        cfg.finetune_lr,
+    )

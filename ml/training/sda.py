@@ -50,8 +50,9 @@ def _autoencode(
         total, count = 0.0, 0
         for idx in minibatches(n, cfg.batch_size, rng):
             batch = [x[torch.as_tensor(idx, device=device)] for x in inputs]
-            keep = [torch.rand(x.shape, generator=gen).to(device) >= cfg.sda_corruption
-                    for x in batch]
+            keep = [
+                torch.rand(x.shape, generator=gen).to(device) >= cfg.sda_corruption for x in batch
+            ]
             noisy = [x * k for x, k in zip(batch, keep, strict=True)]
             code = torch.relu(sum(e(x) for e, x in zip(encoders, noisy, strict=True)))
             loss = cfg.sda_sparsity * code.abs().sum(dim=1).mean()
@@ -104,7 +105,8 @@ def pretrain(
         with torch.no_grad():
             h1p, h1l = pl.h1(p, lang)
             h1t = tr.h1(tau)
-        hist["pl2"] = run([pl.l2_p, pl.l2_l], [h1p, h1l], [False, False], cfg, rng, bar,
-                          "SDA h2,pl", gen)
+        hist["pl2"] = run(
+            [pl.l2_p, pl.l2_l], [h1p, h1l], [False, False], cfg, rng, bar, "SDA h2,pl", gen
+        )
         hist["tau2"] = run([tr.l2], [h1t], [False], cfg, rng, bar, "SDA h2,tau", gen)
     return hist

@@ -67,8 +67,9 @@ def test_train_writes_a_loadable_checkpoint(
     assert res.exit_code == 0, res.stderr
     out = tmp_path / "ckpt"
     quick = ["--set", "sda_epochs=2", "--set", "pretrain_epochs=2", "--set", "finetune_epochs=3"]
-    res = run("train", "--features", str(feats), "--out", str(out), "--quiet", "--seed", "1",
-              *quick)
+    res = run(
+        "train", "--features", str(feats), "--out", str(out), "--quiet", "--seed", "1", *quick
+    )
     assert res.exit_code == 0, res.stderr
     summary = json.loads(res.stdout.strip().splitlines()[-1])
     assert summary["checkpoint"] == str(out) and summary["variant"] == "ours"
@@ -82,15 +83,27 @@ def test_bad_input_exits_2_with_the_file(run: Callable[..., Any], tmp_path: Path
     res = run("train", "--features", str(tmp_path / "none.npz"), "--out", str(tmp_path / "c"))
     assert res.exit_code == 2 and "none.npz: no such bundle" in res.stderr
     bad = tmp_path / "bad.npz"
-    np.savez(bad, P=np.zeros((2, 3)), L=np.zeros((2, 0)), T=np.zeros((0, 15, 8)),
-             demo_task=np.zeros(0, np.int64), task_fold=np.zeros(2, np.int64))
+    np.savez(
+        bad,
+        P=np.zeros((2, 3)),
+        L=np.zeros((2, 0)),
+        T=np.zeros((0, 15, 8)),
+        demo_task=np.zeros(0, np.int64),
+        task_fold=np.zeros(2, np.int64),
+    )
     res = run("train", "--features", str(bad), "--out", str(tmp_path / "c"))
     assert res.exit_code == 2 and "bad.npz: L has no columns: empty vocabulary" in res.stderr
     res = run("train", "--features", str(bad), "--out", str(tmp_path / "c"), "--variant", "nope")
     assert res.exit_code == 2 and "unknown 'nope'" in res.stderr
     res = run("train", "--features", str(bad), "--out", str(tmp_path / "c"), "--set", "x")
     assert res.exit_code == 2 and "KEY=VALUE" in res.stderr
-    res = run("features", "export", "--out", str(tmp_path / "x.npz"), "--dataset",
-              str(tmp_path / "missing"))
+    res = run(
+        "features",
+        "export",
+        "--out",
+        str(tmp_path / "x.npz"),
+        "--dataset",
+        str(tmp_path / "missing"),
+    )
     assert res.exit_code == 2
     assert not (tmp_path / "c").exists()

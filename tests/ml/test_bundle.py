@@ -25,8 +25,11 @@ def _arrays(n_tasks: int = 4, n_demos: int = 6, n_p: int = 7, n_l: int = 5) -> d
 
 
 def test_any_sizes_accepted_and_round_trip(tmp_path: Path) -> None:
-    b = Bundle(**_arrays(n_p=13, n_l=3), demo_source=np.array([0, 0, 1, 0, 0, 1]),
-               task_manual=np.array(["m1", "m1", "m2", "m3"]))
+    b = Bundle(
+        **_arrays(n_p=13, n_l=3),
+        demo_source=np.array([0, 0, 1, 0, 0, 1]),
+        task_manual=np.array(["m1", "m1", "m2", "m3"]),
+    )
     path = tmp_path / "f.npz"
     save_bundle(b, path)
     back = load_bundle(path)
@@ -50,8 +53,14 @@ def test_any_sizes_accepted_and_round_trip(tmp_path: Path) -> None:
         ({"T": np.full((6, 15, 8), np.nan)}, "T has NaN"),
         ({"T": np.zeros((6, 15, 7))}, r"\(n_demos, m, 8\)"),
         ({"T": np.zeros((6, 15, 8))}, "zero-length quaternion"),
-        ({"P": np.zeros((0, 7), np.float32), "L": np.zeros((0, 5), np.float32),
-          "task_fold": np.zeros(0, np.int64)}, "no tasks"),
+        (
+            {
+                "P": np.zeros((0, 7), np.float32),
+                "L": np.zeros((0, 5), np.float32),
+                "task_fold": np.zeros(0, np.int64),
+            },
+            "no tasks",
+        ),
     ],
 )
 def test_bad_bundles_fail_clearly(change: dict, message: str) -> None:

@@ -17,13 +17,15 @@ def test_grid_shapes_and_sizes() -> None:
 
 def test_voxel_indexing_by_hand() -> None:
     # fine grid: 1 cm voxels over [-5, 5) cm; coarse: 2.5 cm voxels over [-12.5, 12.5) cm
-    pts = np.array([
-        [0.0005, 0.0005, 0.0005],  # fine (5,5,5) -> 555 ; coarse (5,5,5) -> 1555
-        [-0.0499, -0.0499, -0.0499],  # fine (0,0,0) -> 0 ; coarse (3,3,3) -> 1333
-        [0.049, -0.001, 0.0],  # fine (9,4,5) -> 945 ; coarse (6,4,5) -> 1645
-        [0.12, 0.0, 0.0],  # outside fine ; coarse (9,5,5) -> 1955
-        [0.2, 0.0, 0.0],  # outside both
-    ])
+    pts = np.array(
+        [
+            [0.0005, 0.0005, 0.0005],  # fine (5,5,5) -> 555 ; coarse (5,5,5) -> 1555
+            [-0.0499, -0.0499, -0.0499],  # fine (0,0,0) -> 0 ; coarse (3,3,3) -> 1333
+            [0.049, -0.001, 0.0],  # fine (9,4,5) -> 945 ; coarse (6,4,5) -> 1645
+            [0.12, 0.0, 0.0],  # outside fine ; coarse (9,5,5) -> 1955
+            [0.2, 0.0, 0.0],  # outside both
+        ]
+    )
     assert occupied_voxels(pts).tolist() == sorted([555, 0, 945, 1555, 1333, 1645, 1955])
     vec = occupancy(pts)
     assert vec[[555, 0, 945, 1555, 1333, 1645, 1955]].tolist() == [1.0] * 7
@@ -70,11 +72,13 @@ def test_empty_vocabulary_is_a_clear_error() -> None:
 
 
 def test_trajectory_vector_layout() -> None:
-    traj = np.array([
-        [0, 0.0, 0.0, 0.1, 0, 0, 0, -1.0],  # q = -identity -> flipped to w >= 0
-        [1, 0.0, 0.0, 0.0, 0, 0, 0, 1.0],
-        [2, 0.05, 0.0, 0.0, 0, 0, 0, 1.0],
-    ])
+    traj = np.array(
+        [
+            [0, 0.0, 0.0, 0.1, 0, 0, 0, -1.0],  # q = -identity -> flipped to w >= 0
+            [1, 0.0, 0.0, 0.0, 0, 0, 0, 1.0],
+            [2, 0.05, 0.0, 0.0, 0, 0, 0, 1.0],
+        ]
+    )
     vec = features.trajectory_vector(traj)
     assert vec.shape == (150,) and vec.dtype == np.float32
     rows = vec.reshape(15, 10)

@@ -60,16 +60,31 @@ def tiny_bundle(seed: int = 0, experts: bool = True) -> Bundle:
             T.append(demo(cls[i], noisy=False))
             demo_task.append(i)
             source.append(1)
-    return Bundle(P=P, L=L, T=np.array(T), demo_task=np.array(demo_task),
-                  task_fold=(np.arange(n_tasks) // N_CLASSES) % 3, demo_source=np.array(source),
-                  task_object=np.array([f"obj{i // N_CLASSES}" for i in range(n_tasks)]))
+    return Bundle(
+        P=P,
+        L=L,
+        T=np.array(T),
+        demo_task=np.array(demo_task),
+        task_fold=(np.arange(n_tasks) // N_CLASSES) % 3,
+        demo_source=np.array(source),
+        task_object=np.array([f"obj{i // N_CLASSES}" for i in range(n_tasks)]),
+    )
 
 
 def quick(**changes: object) -> TrainConfig:
-    base = TrainConfig(quiet=True, sda_epochs=4, pretrain_epochs=6, pretrain_tau_epochs=6,
-                       finetune_epochs=10,
-                       eval_every=1, patience=5, batch_size=16, val_fraction=0.2,
-                       min_val_tasks=2, thresholds=((5.0, 10.0),))
+    base = TrainConfig(
+        quiet=True,
+        sda_epochs=4,
+        pretrain_epochs=6,
+        pretrain_tau_epochs=6,
+        finetune_epochs=10,
+        eval_every=1,
+        patience=5,
+        batch_size=16,
+        val_fraction=0.2,
+        min_val_tasks=2,
+        thresholds=((5.0, 10.0),),
+    )
     return replace(base, **changes)
 
 
@@ -175,10 +190,13 @@ def test_every_variant_fits_tiny_data() -> None:
     train, test = np.flatnonzero(b.task_fold != 0), np.flatnonzero(b.task_fold == 0)
     for name, make in VARIANTS.items():
         m = make()
-        m.config = replace(quick(), pretrain=m.config.pretrain,
-                           noise_handling=m.config.noise_handling,
-                           loss_augmented=m.config.loss_augmented,
-                           train_sources=m.config.train_sources)
+        m.config = replace(
+            quick(),
+            pretrain=m.config.pretrain,
+            noise_handling=m.config.noise_handling,
+            loss_augmented=m.config.loss_augmented,
+            train_sources=m.config.train_sources,
+        )
         m.fit(b, train, seed=0)
         pred = m.predict(b, test)
         assert pred.shape == test.shape, name
