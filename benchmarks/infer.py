@@ -1,6 +1,6 @@
 """Per-query inference time: ``ours`` (embed + nearest neighbour) against the ISRR baseline.
 
-    .venv/bin/python benchmarks/infer.py [--bundle cache.npz] [--queries 10000]
+    .venv/bin/python benchmarks/infer.py [--bundle cache.npz --distances cache.npy] [--queries N]
 
 Paper, "Does embedding improve efficiency?": with a library of 962 trajectories (first test
 fold), our model embeds the (point cloud, instruction) pair once and takes the maximum dot
@@ -37,6 +37,7 @@ import torch
 from threadpoolctl import threadpool_limits
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from ml.baselines.deep import DeepScoringModel  # noqa: E402
 from ml.bundle import bundle_from_dataset, load_bundle, save_bundle  # noqa: E402
@@ -90,6 +91,7 @@ def _time(fn, n: int) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--bundle", type=Path, default=None, help="cache of the feature bundle")
+    ap.add_argument("--distances", type=Path, default=None, help="all-pairs DTW-MT cache")
     ap.add_argument("--queries", type=int, default=10000)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
@@ -104,6 +106,10 @@ def main() -> None:
         bundle = bundle_from_dataset(paper_sized(seed=args.seed))
         if args.bundle is not None:
             save_bundle(bundle, args.bundle)
+    if args.distances is not None:
+        from table1 import cached_distances  # same directory
+
+        cached_distances(bundle, args.distances)
     train = np.flatnonzero(
         (bundle.task_fold != 0) & np.isin(np.arange(bundle.n_tasks), bundle.demo_task)
     )
