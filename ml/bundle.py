@@ -184,7 +184,9 @@ class Bundle:
         if keep.shape != (self.n_demos,):
             raise ValueError(f"keep must have shape ({self.n_demos},)")
         idx = np.flatnonzero(keep)
-        kw = {k: v for k, v in self.arrays().items() if k not in ("T_dense", "T_dense_offsets")}
+        kw: dict[str, Any] = {
+            k: v for k, v in self.arrays().items() if k not in ("T_dense", "T_dense_offsets")
+        }
         for name in ("T", "demo_task", "demo_source", "demo_ids"):
             if name in kw:
                 kw[name] = kw[name][idx]
@@ -212,7 +214,7 @@ class Bundle:
 
 def _float(arr: Any, name: str, ndim: int, dtype: type) -> np.ndarray:
     try:
-        out = np.asarray(arr, dtype=dtype)
+        out: np.ndarray = np.asarray(arr, dtype=dtype)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name}: not a numeric array ({exc})") from None
     if out.ndim != ndim:

@@ -101,7 +101,7 @@ def part_occupancy(
     return occupancy(to_part_frame(points_world, origin, q))
 
 
-def _analyzer():  # type: ignore[no-untyped-def]
+def _analyzer():
     """The tokenizer shared by fitting and transforming: lower case, stop words removed."""
     vec = CountVectorizer(stop_words=sorted(ENGLISH_STOP_WORDS), token_pattern=TOKEN_PATTERN)
     return vec.build_analyzer()

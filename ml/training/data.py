@@ -185,6 +185,6 @@ def make_sets(data: FitData, cfg: TrainConfig, t_s: float, t_d: float) -> Sets:
         similar=similar,
         dissimilar=dissimilar & ~similar,
         task_delta=np.asarray(task_delta, dtype=np.float32),
-        has_demo=similar.any(axis=1),
+        has_demo=np.asarray(similar.any(axis=1)),
         trusted=similar[data.lib_task, np.arange(len(data.lib))],
     )

@@ -17,7 +17,7 @@ from ml.training.config import TrainConfig
 
 
 def optimizer(
-    params: Iterable[torch.nn.Parameter], cfg: TrainConfig, lr: float | None = None
+    params: Iterable[torch.Tensor], cfg: TrainConfig, lr: float | None = None
 ) -> torch.optim.Optimizer:
     return torch.optim.Adadelta(
         list(params),

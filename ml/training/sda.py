@@ -42,7 +42,7 @@ def _autoencode(
         return []
     device = inputs[0].device
     dec_bias = [torch.zeros(x.shape[1], device=device, requires_grad=True) for x in inputs]
-    params = [p for e in encoders for p in e.parameters()] + dec_bias
+    params: list[torch.Tensor] = [p for e in encoders for p in e.parameters()] + dec_bias
     opt = optimizer(params, cfg)
     stage = bar.stage(name, cfg.sda_epochs)
     history = []
