@@ -41,7 +41,8 @@ def _load(features: Path | None, dataset: Path | None):  # type: ignore[no-untyp
     try:
         ds = read_dataset(dataset)
     except DatasetError as exc:
-        _fail(f"{dataset / exc.path}:{exc.line or 1}: {exc.message}")
+        where = dataset / exc.path if exc.path else dataset
+        _fail(f"{where}:{exc.line}: {exc.message}" if exc.line else f"{where}: {exc.message}")
     except (OSError, ValueError) as exc:
         _fail(f"{dataset}: {exc}")
     try:
