@@ -15,13 +15,18 @@ def _traj(dx: float, turn: float = 0.0) -> np.ndarray:
     h = np.sin(turn / 2)
     q = [h, 0.0, 0.0, np.cos(turn / 2)]
     return np.array(
-        [[0, dx, 0.0, 0.10, *q], [1, dx, 0.0, 0.01, *q], [1, dx + 0.03, 0.0, 0.01, *q],
-         [0, dx + 0.03, 0.0, 0.08, *q]]
+        [
+            [0, dx, 0.0, 0.10, *q],
+            [1, dx, 0.0, 0.01, *q],
+            [1, dx + 0.03, 0.0, 0.01, *q],
+            [0, dx + 0.03, 0.0, 0.08, *q],
+        ]
     )
 
 
-def make_bundle(*, n_tasks: int = 6, folds: int = 3, experts: bool = True,
-                empty_tasks: tuple[int, ...] = ()) -> Bundle:
+def make_bundle(
+    *, n_tasks: int = 6, folds: int = 3, experts: bool = True, empty_tasks: tuple[int, ...] = ()
+) -> Bundle:
     """Task t: object t // 2, fold (t // 2) % folds, two crowd demos (+1 expert)."""
     T, dense, demo_task, source = [], [], [], []
     for t in range(n_tasks):
@@ -60,9 +65,9 @@ class Recorder:
 
     def predict(self, bundle, test_tasks):
         Recorder.seen.append((self.train, np.asarray(test_tasks)))
-        first = np.flatnonzero(
-            (bundle.demo_task == self.train.min()) & (bundle.demo_source == 0)
-        )[0]
+        first = np.flatnonzero((bundle.demo_task == self.train.min()) & (bundle.demo_source == 0))[
+            0
+        ]
         return np.full(len(test_tasks), first, dtype=np.int64)
 
 
@@ -83,8 +88,9 @@ def test_splits_keep_objects_apart_and_scores_are_dtw_mt_to_experts() -> None:
     accs, insts = [], []
     for train, test in Recorder.seen:
         pred = np.flatnonzero((bundle.demo_task == train.min()) & (bundle.demo_source == 0))[0]
-        truth = [np.flatnonzero((bundle.demo_task == t) & (bundle.demo_source == 1))[0]
-                 for t in test]
+        truth = [
+            np.flatnonzero((bundle.demo_task == t) & (bundle.demo_source == 1))[0] for t in test
+        ]
         vals = [dtw_mt(dense[pred], dense[g]) for g in truth]
         accs.append(np.mean(np.array(vals) < 10))
         insts.append(np.mean(vals))
@@ -169,7 +175,9 @@ def test_keep_going_reports_a_failing_model_and_runs_the_rest() -> None:
 
     Recorder.seen = []
     res = evaluate.cross_validate(
-        make_bundle(), {"broken": Broken, "recorder": Recorder}, keep_going=True,
+        make_bundle(),
+        {"broken": Broken, "recorder": Recorder},
+        keep_going=True,
         log=lambda m: None,
     ).to_json()
     assert "kaput" in res["models"]["broken"]["error"] and "accuracy" in res["models"]["recorder"]

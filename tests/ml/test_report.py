@@ -19,11 +19,18 @@ def _result() -> dict:
         "n_tasks": 10,
         "n_demos": 40,
         "models": {
-            "chance": {"accuracy": {"mean": 0.112, "std": 0.01},
-                       "dtw_mt_per_instruction": {"mean": 27.8, "std": 0.6},
-                       "dtw_mt_per_manual": {"mean": 28.0, "std": 0.8}, "curve": curve},
-            "ours": {"accuracy": stat, "dtw_mt_per_instruction": stat,
-                     "dtw_mt_per_manual": None, "curve": curve},
+            "chance": {
+                "accuracy": {"mean": 0.112, "std": 0.01},
+                "dtw_mt_per_instruction": {"mean": 27.8, "std": 0.6},
+                "dtw_mt_per_manual": {"mean": 28.0, "std": 0.8},
+                "curve": curve,
+            },
+            "ours": {
+                "accuracy": stat,
+                "dtw_mt_per_instruction": stat,
+                "dtw_mt_per_manual": None,
+                "curve": curve,
+            },
             "part_classifier": {"skipped": "bundle lacks task_label"},
         },
     }
@@ -58,12 +65,20 @@ def test_report_files_are_written(tmp_path) -> None:
 
     bundle = make_bundle()
     files = report.write_report(
-        _result(), tmp_path, bundle=bundle, embedding_model=_FakeEmbedding(bundle),
+        _result(),
+        tmp_path,
+        bundle=bundle,
+        embedding_model=_FakeEmbedding(bundle),
         train_tasks=np.arange(bundle.n_tasks),
     )
     names = {f.name for f in files}
-    assert names == {"table1.md", "accuracy_threshold.png", "evaluation.json", "tsne_h3.png",
-                     "tsne_h2pl.png"}
+    assert names == {
+        "table1.md",
+        "accuracy_threshold.png",
+        "evaluation.json",
+        "tsne_h3.png",
+        "tsne_h2pl.png",
+    }
     for f in files:
         assert f.stat().st_size > 0
     assert (tmp_path / "accuracy_threshold.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -65,9 +65,19 @@ def test_part_classifier_is_skipped_without_labels() -> None:
 
 
 def test_registry_has_every_table_1_row_and_select_rejects_unknowns() -> None:
-    for name in ("chance", "part_classifier", "ssvm", "lssvm_kinematic", "tasksim_random",
-                 "tasksim_weights", "deep_no_embedding", "deep_no_embedding_noise",
-                 "deep_multimodal_no_embedding", "deep_multimodal_no_embedding_noise", "ours"):
+    for name in (
+        "chance",
+        "part_classifier",
+        "ssvm",
+        "lssvm_kinematic",
+        "tasksim_random",
+        "tasksim_weights",
+        "deep_no_embedding",
+        "deep_no_embedding_noise",
+        "deep_multimodal_no_embedding",
+        "deep_multimodal_no_embedding_noise",
+        "ours",
+    ):
         assert name in REGISTRY
         assert REGISTRY[name]().name == name
     assert list(select("chance,ssvm")) == ["chance", "ssvm"]
