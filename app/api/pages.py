@@ -87,6 +87,9 @@ def start(request: Request, db: SessionDep, settings: SettingsDep, cfg: CfgDep) 
     except MarketplaceError as exc:
         return message_page(request, 400, "This link cannot start a task", _sentence(str(exc)))
     hint = request.cookies.get(INVITE_COOKIE) if entry.platform == "invite" else None
+    is_trial = entry.platform == "invite" and entry.study == flow.TRIAL_INVITE
+    if is_trial and settings.env != "production":
+        flow.trial_invite(db)  # the development link works without visiting / first
     try:
         started = flow.start_session(db, entry, secret_key=settings.secret_key, cfg=cfg, hint=hint)
     except CrowdError as exc:

@@ -274,3 +274,10 @@ def test_landing_trial_link_outside_production(db: Any) -> None:
         assert c.get("/").status_code == 200  # the invite exists once
         r = c.get("/start?invite=demo-trial", follow_redirects=False)
         assert r.status_code == 303
+
+
+def test_trial_link_works_without_the_landing_page(db: Any) -> None:
+    load(db, tasks_dataset([0, 0]))
+    with crowd_client(db) as c:
+        r = c.get("/start?invite=demo-trial", follow_redirects=False)
+        assert r.status_code == 303 and r.headers["location"].startswith("/editor/?session=")
