@@ -44,7 +44,7 @@ import math
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, overload
 
 import numba
 import numpy as np
@@ -503,6 +503,14 @@ def local_cost_matrix(a: Any, b: Any, *, params: DTWParams = DEFAULT_PARAMS) -> 
     return cost[:, :mb].copy()
 
 
+@overload
+def dtw_mt(
+    a: Any, b: Any, *, params: DTWParams = ..., return_path: Literal[False] = False
+) -> float: ...
+@overload
+def dtw_mt(
+    a: Any, b: Any, *, params: DTWParams = ..., return_path: Literal[True]
+) -> tuple[float, np.ndarray]: ...
 def dtw_mt(
     a: Any, b: Any, *, params: DTWParams = DEFAULT_PARAMS, return_path: bool = False
 ) -> float | tuple[float, np.ndarray]:

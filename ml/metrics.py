@@ -139,8 +139,8 @@ def ground_truth(bundle: Any, dense: Sequence[np.ndarray] | None = None) -> Grou
 
 
 def score(
-    predicted: Sequence[int],
-    truth: Sequence[int],
+    predicted: Sequence[int] | np.ndarray,
+    truth: Sequence[int] | np.ndarray,
     dense: Sequence[np.ndarray],
 ) -> np.ndarray:
     """DTW-MT between each predicted demonstration and its ground truth, ``(n,)`` float64.
@@ -180,10 +180,10 @@ def per_instruction(values: np.ndarray) -> float:
 def per_manual(values: np.ndarray, manuals: Sequence[Any]) -> float:
     """Mean over manuals of the mean DTW-MT of each manual's instructions (Table 1, column 1)."""
     values = _check(values)
-    manuals = np.asarray(manuals)
-    if len(manuals) != len(values):
-        raise ValueError(f"{len(manuals)} manual ids for {len(values)} DTW-MT values")
-    means = [values[manuals == m].mean() for m in np.unique(manuals)]
+    ids = np.asarray(manuals)
+    if len(ids) != len(values):
+        raise ValueError(f"{len(ids)} manual ids for {len(values)} DTW-MT values")
+    means = [values[ids == m].mean() for m in np.unique(ids)]
     return float(np.mean(means))
 
 

@@ -102,7 +102,7 @@ def _colours(
     k = int(min(6, len(demos)))
     cluster = KMeans(n_clusters=k, n_init=4, random_state=TSNE_SEED).fit_predict(x)
     names = np.array([f"motion {c}" for c in cluster])
-    per_task = {}
+    per_task: dict[int, str] = {}
     for d, c in zip(demos, names, strict=True):
         per_task.setdefault(int(demo_task[d]), c)
     task_names = np.array([per_task.get(int(t), "none") for t in tasks])

@@ -160,6 +160,8 @@ class StructuredSVMModel:
         rows = np.arange(len(ex.tasks))
         w = np.zeros(dim)
         rounds = OUTER if self.latent else 1
+        delta = ex.delta
+        assert delta is not None  # training examples always carry their losses
         for _ in range(rounds):
             z_lab = None
             if self.latent:
@@ -169,13 +171,13 @@ class StructuredSVMModel:
             def oracle(wc: np.ndarray, psi_lab: np.ndarray = psi_lab) -> tuple[np.ndarray, float]:
                 s = self._scores(wc, ex)
                 if self.latent:
-                    aug = s + ex.delta[:, :, None]
+                    aug = s + delta[:, :, None]
                     flat = aug.reshape(len(rows), -1).argmax(axis=1)
                     pos, z = np.unravel_index(flat, aug.shape[1:])
                 else:
-                    pos, z = np.argmax(s + ex.delta, axis=1), None
+                    pos, z = np.argmax(s + delta, axis=1), None
                 g = psi_lab - self._psi_mean(ex, pos, z)
-                return g, float(ex.delta[rows, pos].mean())
+                return g, float(delta[rows, pos].mean())
 
             w, n_con = cutting_plane.train(oracle, dim, C=C, max_iter=MAX_ITER, w0=w)
             self.constraints = n_con
@@ -202,7 +204,7 @@ class StructuredSVMModel:
         if self.latent:
             self._z = sf.latent_candidates(P)
 
-    def _train_examples(self, bundle: Any, tasks: np.ndarray, dist: np.ndarray, seed: int):
+    def _train_examples(self, bundle: Any, tasks: np.ndarray, dist: np.ndarray, seed: int) -> Any:
         assert self._lib is not None
         rng = np.random.default_rng(seed + 1)
         labels = consensus_of(bundle, tasks, dist)
