@@ -15,10 +15,16 @@ if [[ -f webclient/package.json ]]; then
   echo "==> web client unit tests (vitest)"
   (cd webclient && npx vitest run --reporter=dot)
 fi
+echo "==> lint and types (ruff, mypy)"
+.venv/bin/ruff check .
+.venv/bin/ruff format --check . >/dev/null
+.venv/bin/mypy app ml
 echo "==> pytest"
 set +e
 .venv/bin/python -m pytest "$@"
 rc=$?
 set -e
-# exit 5 = no tests collected: treat as a failure to be loud about it
+# pytest's exit 5 (no tests collected) is passed on as a failure: a run that tests nothing
+# must not look green.
+[[ $rc == 5 ]] && echo "pytest collected no tests" >&2
 exit $rc
