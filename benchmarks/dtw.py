@@ -31,7 +31,13 @@ import time
 
 import numba
 import numpy as np
-from dtaidistance import dtw_ndim
+
+try:
+    from dtaidistance import dtw_ndim
+except ImportError:  # the peer is an optional extra, not a dependency of the product
+    raise SystemExit(
+        "benchmarks/dtw.py needs the bench extra: .venv/bin/pip install -e '.[bench]'"
+    ) from None
 
 from ml import dtw
 
