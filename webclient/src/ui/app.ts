@@ -262,13 +262,20 @@ export class App {
     this.mark("cloud");
     if (seq !== this.loadSeq) return;
     this.serverDrafts = new Map(drafts.drafts.map((d) => [String(d.instruction_id), d]));
+    // One frame, of the finished scene: not one for the bare cloud and another after the part
+    // highlight and camera move (nextFrame below releases the hold).
+    this.viewer.hold(true);
     this.viewer.setCloud(cloud);
     this.els.title.textContent = kind === "tutorial" ? `Tutorial · ${task.object.name}` : task.object.name;
     this.els.manualTitle.textContent = task.manual.title;
     this.els.objectName.textContent = kind === "tutorial" ? "Practice on this object: nothing you do here is kept." : `Object: ${task.object.name}`;
     this.setReadOnly(preview);
     this.renderManual();
-    if (first) await this.selectInstruction(first.id);
+    try {
+      if (first) await this.selectInstruction(first.id);
+    } finally {
+      if (seq === this.loadSeq) this.viewer.hold(false);
+    }
     if (seq !== this.loadSeq) return;
     this.els.loading.style.display = "none";
     this.renderTutorialBox();

@@ -26,6 +26,23 @@ export interface ViewerEvents {
   onWaypointClick?: (index: number) => void;
 }
 
+/**
+ * True when WebGL runs on a software rasteriser (SwiftShader, llvmpipe, ...: no usable GPU, a
+ * blocklisted driver, a VM, headless Chromium with --disable-gpu), read from a throwaway context.
+ */
+export function softwareRendering(): boolean {
+  try {
+    const gl = document.createElement("canvas").getContext("webgl");
+    if (!gl) return false;
+    const info = gl.getExtension("WEBGL_debug_renderer_info");
+    const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+    gl.getExtension("WEBGL_lose_context")?.loseContext();
+    return /swiftshader|llvmpipe|softpipe|software/i.test(name);
+  } catch {
+    return false;
+  }
+}
+
 export class Viewer {
   readonly renderer: THREE.WebGLRenderer;
   readonly scene = new THREE.Scene();
@@ -52,7 +69,10 @@ export class Viewer {
   events: ViewerEvents = {};
 
   constructor(private readonly container: HTMLElement) {
-    this.renderer = new THREE.WebGLRenderer({ antialias: true, powerPreference: "high-performance" });
+    // Multisampling only on a real GPU: on a software rasteriser (no usable GPU, a blocklisted
+    // driver, a VM) 4x MSAA multiplies the CPU cost of every frame, the first one included, for
+    // an edge smoothing that one-pixel points hardly show (docs/editor.md, "Loading path").
+    this.renderer = new THREE.WebGLRenderer({ antialias: !softwareRendering(), powerPreference: "high-performance" });
     this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
     this.renderer.setClearColor(0x1b1f27);
     container.appendChild(this.renderer.domElement);
@@ -114,7 +134,7 @@ export class Viewer {
     this.resize();
     const loop = (): void => {
       // Nothing is drawn before the first cloud: an empty frame would only delay the data.
-      if (this.needsRender && this.cloud) {
+      if (this.needsRender && this.cloud && !this.held) {
         this.needsRender = false;
         this.renderer.render(this.scene, this.camera);
         this.frames++;
@@ -164,8 +184,20 @@ export class Viewer {
     this.needsRender = true;
   }
 
+  private held = false;
+
+  /**
+   * While held, no frame is drawn (requests are kept): a task load changes the cloud, the
+   * highlight and the camera in several steps, and on a software rasteriser each frame of a
+   * 200,000-point scene costs a few hundred milliseconds, so only the finished scene is drawn.
+   */
+  hold(on: boolean): void {
+    this.held = on;
+  }
+
   /** Resolves after the next frame has been drawn (the `ready` hook waits on it). */
   nextFrame(): Promise<void> {
+    this.held = false;
     this.requestRender();
     const n = this.frames;
     return new Promise((resolve) => {
