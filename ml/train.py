@@ -28,6 +28,8 @@ Choices where the paper is silent (each a TrainConfig field):
 - With noise handling the library that predictions come from holds only *trusted* demos
   (within t_S of their own task's tau*): a demo the consensus rejects is never transferred.
 - Pre-training compares the embedding layers before their ReLU (ml/training/embedding.py).
+- The h2,pl pre-training keeps its epoch with the best held-out score (each held-out point
+  cloud picks the most similar training language; DTW-MT of that task's tau*), not the last.
 """
 
 from __future__ import annotations
@@ -72,6 +74,7 @@ def _tensors(
         p_val=f(bundle.P[data.val_tasks]),
         l_val=f(bundle.L[data.val_tasks]),
         D_val=f(data.D_val),
+        star=torch.as_tensor(data.star, device=device),
     )
 
 
@@ -165,7 +168,9 @@ class EmbeddingModel:
                 sets = fitdata.make_sets(data, cfg, t_s, t_d)
                 run: dict[str, Any] = {"t_s": t_s, "t_d": t_d, "items": len(sets.item_task)}
                 if cfg.pretrain == "ours":
-                    run["h2_pl"] = embedding.pretrain_pl(net, t, sets, cfg, crng, bar)
+                    run["h2_pl"] = embedding.pretrain_pl(
+                        net, t, sets, cfg, crng, bar, validate=validate
+                    )
                     run["h2_tau"] = embedding.pretrain_tau(net, t, sets, cfg, crng, bar)
                 run["h3"] = embedding.finetune(net, t, sets, cfg, crng, bar, validate=validate)
                 keep = embedding.library_mask(sets, cfg, device)
