@@ -66,6 +66,13 @@ class DatasetError(ValueError):
         where = f"{path}:{line}" if line is not None else path
         super().__init__(f"{where}: {message}")
 
+    def located(self, root: str | os.PathLike[str]) -> str:
+        """``ROOT/FILE:LINE: message`` for a command line (the line left out when unknown)."""
+        path = Path(self.path)
+        shown = path if path.is_absolute() or self.path == str(root) else Path(root) / path
+        where = f"{shown}:{self.line}" if self.line is not None else str(shown)
+        return f"{where}: {self.message}"
+
 
 @dataclass
 class Cloud:

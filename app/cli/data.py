@@ -58,12 +58,6 @@ def _fail(message: str) -> NoReturn:
     raise typer.Exit(EXIT_BAD_INPUT)
 
 
-def _where(root: Path, exc: DatasetError) -> str:
-    path = Path(exc.path)
-    shown = path if path.is_absolute() or exc.path == str(root) else root / path
-    return f"{shown}:{exc.line}" if exc.line is not None else str(shown)
-
-
 def _settings() -> Settings:
     try:
         return get_settings()
@@ -115,8 +109,8 @@ def _import(settings: Settings, ds: Dataset, root: Path | None) -> ImportSummary
                 )
             except DatasetError as exc:
                 bar.stop()
-                where = _where(root, exc) if root is not None else exc.path
-                _fail(f"{where}: {exc.message}\nnothing was imported")
+                shown = exc.located(root) if root is not None else str(exc)
+                _fail(f"{shown}\nnothing was imported")
     finally:
         engine.dispose()
 
@@ -242,7 +236,7 @@ def import_(
         with err.status(f"reading {directory}"):
             ds = read_dataset(directory, format=format.value)
     except DatasetError as exc:
-        _fail(f"{_where(directory, exc)}: {exc.message}\nnothing was imported")
+        _fail(f"{exc.located(directory)}\nnothing was imported")
     summary = _import(settings, ds, directory)
     _print_summary(summary, time.perf_counter() - start)
 

@@ -12,11 +12,15 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Annotated, NoReturn
+from typing import TYPE_CHECKING, Annotated, NoReturn
 
 import typer
 
 from app.cli import cli
+from app.cli.ml import load_bundle_source
+
+if TYPE_CHECKING:
+    from ml.bundle import Bundle
 
 EXIT_BAD_INPUT = 2
 
@@ -26,29 +30,10 @@ def _fail(message: str) -> NoReturn:
     raise typer.Exit(EXIT_BAD_INPUT)
 
 
-def _load(features: Path | None, dataset: Path | None):  # type: ignore[no-untyped-def]
-    from ml.bundle import bundle_from_dataset, load_bundle
-    from ml.dataset import DatasetError, read_dataset
-
+def _load(features: Path | None, dataset: Path | None) -> Bundle:
     if (features is None) == (dataset is None):
         _fail("evaluate: give exactly one of --features F.npz or --dataset DIR")
-    if features is not None:
-        try:
-            return load_bundle(features)
-        except ValueError as exc:
-            _fail(str(exc))
-    assert dataset is not None
-    try:
-        ds = read_dataset(dataset)
-    except DatasetError as exc:
-        where = dataset / exc.path if exc.path else dataset
-        _fail(f"{where}:{exc.line}: {exc.message}" if exc.line else f"{where}: {exc.message}")
-    except (OSError, ValueError) as exc:
-        _fail(f"{dataset}: {exc}")
-    try:
-        return bundle_from_dataset(ds)
-    except ValueError as exc:
-        _fail(f"{dataset}: {exc}")
+    return load_bundle_source(features, dataset)
 
 
 @cli.command("evaluate")

@@ -47,7 +47,7 @@ def _bundle_from_dataset_dir(dataset: Path) -> Bundle:
     try:
         ds = read_dataset(dataset)
     except DatasetError as exc:
-        _fail(f"{dataset / exc.path}:{exc.line or 1}: {exc.message}")
+        _fail(exc.located(dataset))
     except (OSError, ValueError) as exc:
         _fail(f"{dataset}: {exc}")
     try:
@@ -79,7 +79,9 @@ def _bundle_from_database() -> Bundle:
         _fail(f"database: {exc}")
 
 
-def _load(features: Path | None, dataset: Path | None) -> Bundle:
+def load_bundle_source(features: Path | None, dataset: Path | None) -> Bundle:
+    """The bundle named by ``--features``, else built from ``--dataset``, else from the database;
+    bad input exits 2 with one line naming the file (shared by train and evaluate)."""
     from ml.bundle import load_bundle
 
     if features is not None and dataset is not None:
@@ -106,7 +108,7 @@ def features_export(
     from ml.bundle import save_bundle
 
     start = time.perf_counter()
-    bundle = _load(None, dataset)
+    bundle = load_bundle_source(None, dataset)
     save_bundle(bundle, out)
     typer.echo(
         f"wrote {out}: {bundle.n_tasks} tasks (Np={bundle.P.shape[1]}, Nl={bundle.L.shape[1]}), "
@@ -151,7 +153,7 @@ def train_command(
         except json.JSONDecodeError:
             overrides[key] = value
     start = time.perf_counter()
-    bundle = _load(features, dataset)
+    bundle = load_bundle_source(features, dataset)
     try:
         model, path = train_to_checkpoint(
             bundle,
