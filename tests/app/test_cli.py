@@ -405,7 +405,6 @@ def test_bad_input_through_the_real_executable(db: TestDatabase, tmp_path: Path)
 
 
 def test_demo_imports_a_synthetic_dataset_once(run: Callable[..., Any], db: TestDatabase) -> None:
-    pytest.importorskip("ml.synthetic")
     result = run("demo", "--objects", "2", "--seed", "3")
     assert result.exit_code == 0, result.stderr
     assert db.count(Object) == 2
