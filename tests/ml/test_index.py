@@ -58,3 +58,50 @@ def test_bad_queries_are_refused() -> None:
         index.query_batch(np.zeros((2, 200)), np.zeros((3, 30)))
     with pytest.raises(ValueError, match="no trajectory"):
         EmbeddingIndex.from_net(EmbeddingNet(EmbeddingConfig(n_p=4, n_l=4)), np.zeros((0, 50)))
+
+
+def test_padding_never_wins_and_sizes_off_the_lane_width() -> None:
+    # negative library rows: the zero-padded score columns (K rounded up to PAD) would beat
+    # every real trajectory if the argmax looked at them; odd layer sizes exercise the padding
+    torch.manual_seed(4)
+    net = EmbeddingNet(EmbeddingConfig(n_p=37, n_l=11, h1_p=13, h1_l=7, h2_pl=9, h3=5))
+    rng = np.random.default_rng(5)
+    library = -rng.random((21, 5)).astype(np.float32)
+    index = EmbeddingIndex.from_net(net, library)
+    P = (rng.random((30, 37)) < 0.3).astype(np.float32)
+    L = (rng.random((30, 11)) < 0.3).astype(np.float32)
+    want = _brute(net, library, P, L)
+    assert [index.query(P[i], L[i]) for i in range(30)] == want.tolist()
+    assert index.query_batch(P, L).tolist() == want.tolist()
+
+
+def test_value_arrays_and_four_row_blocks() -> None:
+    # 0..9 occupied voxels: every remainder of the four-rows-per-pass loop, with and without
+    # explicit values
+    net, index = _index(seed=6)
+    rng = np.random.default_rng(7)
+    for n_occ in range(10):
+        p = np.zeros(200, dtype=np.float32)
+        occ = rng.choice(200, n_occ, replace=False)
+        p[occ] = rng.random(n_occ).astype(np.float32) + 0.5
+        lang = (rng.random(30) < 0.2).astype(np.float32)
+        want = int(_brute(net, index.library, p[None], lang[None])[0])
+        pi, li = np.flatnonzero(p), np.flatnonzero(lang)
+        assert index.query_sparse(pi, li, p[pi], lang[li]) == want
+        binary = (p > 0).astype(np.float32)
+        want_b = int(_brute(net, index.library, binary[None], lang[None])[0])
+        assert index.query_sparse(pi, li) == want_b
+
+
+def test_concurrent_single_queries_agree() -> None:
+    # the kernel releases the GIL and keeps its scratch per call: threads may share an index
+    from concurrent.futures import ThreadPoolExecutor
+
+    net, index = _index(seed=8)
+    rng = np.random.default_rng(9)
+    P = (rng.random((64, 200)) < 0.1).astype(np.float32)
+    L = (rng.random((64, 30)) < 0.2).astype(np.float32)
+    want = _brute(net, index.library, P, L).tolist()
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        got = list(pool.map(lambda i: index.query(P[i], L[i]), range(64)))
+    assert got == want
