@@ -110,12 +110,21 @@ def _colours(
 
 
 def _tsne(x: np.ndarray) -> np.ndarray:
+    """(n, d) embeddings -> (n, 2) t-SNE coordinates (Barnes-Hut, seeded), on one thread.
+
+    scikit-learn's Barnes-Hut gradient runs an OpenMP loop per iteration; on a small or busy
+    machine the threads' synchronisation costs far more than the work (24 points took 20-40 s
+    on 2 loaded cores, 0.05 s on one thread), so the projection is pinned to a single thread.
+    """
     from sklearn.manifold import TSNE
+    from threadpoolctl import threadpool_limits
 
     perplexity = float(max(2.0, min(30.0, (len(x) - 1) / 3.0)))
-    return TSNE(
-        n_components=2, perplexity=perplexity, init="pca", random_state=TSNE_SEED
-    ).fit_transform(x)
+    with threadpool_limits(limits=1):
+        out: np.ndarray = TSNE(
+            n_components=2, perplexity=perplexity, init="pca", random_state=TSNE_SEED
+        ).fit_transform(x)
+    return out
 
 
 def _scatter(path: Path, title: str, groups: list[tuple[np.ndarray, np.ndarray, str, str]]) -> None:
@@ -163,6 +172,7 @@ def plot_embeddings(model: Any, bundle: Any, train_tasks: np.ndarray, out_dir: P
     library = np.asarray(getattr(model, "library", ()), dtype=np.int64)
     demos = library if len(library) else demos_of(bundle, tasks)
     task_cat, demo_cat, colour_by = _colours(bundle, tasks, demos)
+    who = f"{model.name}: " if isinstance(getattr(model, "name", None), str) else ""
     written = []
     x_pl = np.asarray(model.embed_tasks(bundle, tasks))
     x_t = np.asarray(model.embed_demos(bundle, demos))
@@ -170,7 +180,7 @@ def plot_embeddings(model: Any, bundle: Any, train_tasks: np.ndarray, out_dir: P
     path = out_dir / "tsne_h3.png"
     _scatter(
         path,
-        f"h3 (t-SNE), coloured by {colour_by}",
+        f"{who}h3 (t-SNE), coloured by {colour_by}",
         [
             (xy[: len(tasks)], task_cat, "v", "point-cloud/language"),
             (xy[len(tasks) :], demo_cat, "o", "trajectory"),
@@ -181,7 +191,7 @@ def plot_embeddings(model: Any, bundle: Any, train_tasks: np.ndarray, out_dir: P
     path = out_dir / "tsne_h2pl.png"
     _scatter(
         path,
-        f"h2,pl (t-SNE), coloured by {colour_by}",
+        f"{who}h2,pl (t-SNE), coloured by {colour_by}",
         [(_tsne(h2), task_cat, "v", "point-cloud/language")],
     )
     written.append(path)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, NoReturn
 
@@ -34,6 +35,17 @@ def _load(features: Path | None, dataset: Path | None) -> Bundle:
     if (features is None) == (dataset is None):
         _fail("evaluate: give exactly one of --features F.npz or --dataset DIR")
     return load_bundle_source(features, dataset)
+
+
+def _embedding_rows(factories: Mapping[str, Callable[[], object]]) -> tuple[str, ...]:
+    """Selected rows whose models embed into h3 and h2,pl (the t-SNE figures, paper Figs.
+    11-12): ``ours`` first when selected, then the others in Table 1 order."""
+    rows = [
+        name
+        for name, make in factories.items()
+        if all(hasattr(make(), attr) for attr in ("embed_tasks", "embed_demos"))
+    ]
+    return tuple(sorted(rows, key=lambda name: name != "ours"))
 
 
 @cli.command("evaluate")
@@ -69,7 +81,7 @@ def evaluate_command(
     except ValueError as exc:
         _fail(f"--models: {exc}")
     bundle = _load(features, dataset)
-    keep = ("ours",) if report is not None else ()
+    keep = _embedding_rows(factories) if report is not None else ()
     try:
         ev = evaluate.cross_validate(
             bundle,
@@ -87,12 +99,15 @@ def evaluate_command(
         json_out.parent.mkdir(parents=True, exist_ok=True)
         json_out.write_text(text + "\n", encoding="utf-8")
     if report is not None:
+        fitted = [ev.fold_models[n] for n in keep if n in ev.fold_models]
         files = report_mod.write_report(
             result,
             report,
             bundle=bundle,
-            embedding_model=ev.fold_models.get("ours"),
+            embedding_model=fitted[0] if fitted else None,
             train_tasks=ev.splits[0].train_tasks,
         )
+        if not fitted:
+            typer.echo("report: no t-SNE figures (no embedding model was fitted)", err=True)
         typer.echo(f"report: {', '.join(str(f) for f in files)}", err=True)
     sys.stdout.write(text + "\n")
