@@ -10,7 +10,7 @@ A *task* is one (part point cloud, instruction) pair, i.e. one instruction of th
     task_fold (n_tasks,) int64      cross-validation fold of each task (by object)
 
 and optionally ``task_manual``, ``task_object``, ``task_label`` (str, "" = unknown),
-``demo_source`` (int8, 0 crowd, 1 expert), ``T_dense`` (sum of k_j, 8) + ``T_dense_offsets``
+``demo_source`` (int64, 0 crowd, 1 expert), ``T_dense`` (sum of k_j, 8) + ``T_dense_offsets``
 (n_demos + 1,) (the 1 cm / 5 degree smoothed demos, for scoring), ``vocabulary`` (Nl,) str,
 ``task_ids``, ``task_text`` (n_tasks,) str and ``demo_ids`` (n_demos,) str.
 
