@@ -10,7 +10,8 @@ training task (the trajectory it transfers). That demonstration is scored with D
 the test task's ground truth (:func:`ml.metrics.ground_truth`).
 
 Bad input is refused before any model trains: a fold with no task to score, a fold with no
-training task, fewer folds in the bundle than asked. A model that needs a bundle key that is
+training task, a fold whose training instructions use no word of ``L`` (empty vocabulary),
+fewer folds in the bundle than asked. A model that needs a bundle key that is
 missing (its ``requires``) or whose ``unsupported(bundle)`` gives a reason is reported as
 skipped with that reason; the other rows still run.
 
@@ -90,7 +91,9 @@ def make_splits(bundle: Any, truth: metrics.GroundTruth, folds: int | None = Non
 
     With more distinct ``task_fold`` values than ``folds``, the sorted fold ids are dealt round
     robin into ``folds`` groups (fold id rank modulo ``folds``), which keeps objects whole.
-    Raises ValueError when a fold has no task to score or no task to train on.
+    Raises ValueError, before any model is fitted, when a fold has no task to score, no task
+    to train on, or training instructions without a single word of ``L`` (an empty vocabulary
+    for that fit: the language input would carry nothing, and our models refuse to train).
     """
     task_fold = np.asarray(bundle.task_fold, dtype=np.int64)
     demo_task = np.asarray(bundle.demo_task, dtype=np.int64)
@@ -106,6 +109,7 @@ def make_splits(bundle: Any, truth: metrics.GroundTruth, folds: int | None = Non
             f"values ({', '.join(map(str, ids))})"
         )
     group = np.searchsorted(ids, task_fold) % folds
+    lang = None if getattr(bundle, "L", None) is None else np.asarray(bundle.L)
     has_demo = np.bincount(demo_task, minlength=n_tasks)[:n_tasks] > 0
     scorable = truth.demo >= 0
     splits = []
@@ -120,6 +124,11 @@ def make_splits(bundle: Any, truth: metrics.GroundTruth, folds: int | None = Non
             )
         if len(train) == 0:
             raise ValueError(f"fold {f} has no training task with a demonstration")
+        if lang is not None and not np.any(lang[train] != 0):
+            raise ValueError(
+                f"fold {f}: empty vocabulary, its training instructions use no word of L "
+                "(every L row of its training tasks is zero)"
+            )
         splits.append(Split(fold=f, train_tasks=train, test_tasks=test))
     return splits
 

@@ -93,6 +93,8 @@ def _bad(kind: str) -> dict[str, np.ndarray]:
         a["P"][3, 7] = np.nan
     elif kind == "empty vocabulary":
         a["L"] = np.zeros((len(a["P"]), 0), np.float32)
+    elif kind == "no word in any instruction":  # columns, but every row zero
+        a["L"] = np.zeros_like(a["L"])
     elif kind == "demo_task too short":
         a["demo_task"] = a["demo_task"][:-2]
     return a
@@ -102,6 +104,7 @@ BAD = {
     "mismatched lengths": "L has 14 rows but P has 15",
     "NaN": "P has NaN or infinite values",
     "empty vocabulary": "empty vocabulary",
+    "no word in any instruction": "fold 0: empty vocabulary",
     "demo_task too short": "demo_task has length",
 }
 
