@@ -6,7 +6,9 @@ training); the training tasks are the tasks of all other folds that have at leas
 demonstration. A model is fitted on the training tasks (it holds out 10 % of them itself for
 early stopping, paper: "All models which required hyper-parameter tuning used 10% of the
 training data as the validation set") and predicts, for every test task, one demonstration of a
-training task (the trajectory it transfers). That demonstration is scored with DTW-MT against
+training task (the trajectory it transfers); both calls get the bundle with the words that no
+training instruction uses zeroed (:func:`fold_view`: the vocabulary is the training
+instructions', unknown words are ignored). That demonstration is scored with DTW-MT against
 the test task's ground truth (:func:`ml.metrics.ground_truth`).
 
 Bad input is refused before any model trains: a fold with no task to score, a fold with no
@@ -26,6 +28,7 @@ Output, :meth:`Evaluation.to_json` (issue 4, item 7)::
 
 from __future__ import annotations
 
+import copy
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -133,6 +136,30 @@ def make_splits(bundle: Any, truth: metrics.GroundTruth, folds: int | None = Non
     return splits
 
 
+def fold_view(bundle: Any, train_tasks: np.ndarray) -> Any:
+    """The bundle as a fit on ``train_tasks`` must see it: words no training instruction uses
+    are unknown.
+
+    The paper's bag of words is over a vocabulary of the *training* instructions ("Data
+    Pre-processing"), so a word that only test instructions use is ignored. A bundle's ``L``
+    carries one vocabulary for all its tasks; this zeroes, in every row, each column of ``L``
+    (n_tasks, Nl) that is zero on all of ``train_tasks``, which is the same as encoding with the
+    training-fitted vocabulary (the column count stays, so models size their inputs from the
+    bundle as before). Everything else, the demo-distance cache included, is shared with
+    ``bundle`` (a shallow copy); the bundle itself is returned when no column is unseen.
+    """
+    lang = getattr(bundle, "L", None)
+    if lang is None:
+        return bundle
+    lang = np.asarray(lang)
+    seen = (lang[np.asarray(train_tasks, dtype=np.int64)] != 0).any(axis=0)  # (Nl,)
+    if seen.all():
+        return bundle
+    view = copy.copy(bundle)
+    view.L = np.where(seen[None, :], lang, 0).astype(lang.dtype)
+    return view
+
+
 @dataclass
 class Evaluation:
     """Result of :func:`cross_validate`; ``fold_models`` keeps each model fitted on fold 0."""
@@ -184,6 +211,7 @@ def cross_validate(
     dense = metrics.dense_trajectories(bundle)
     truth = metrics.ground_truth(bundle, dense)
     splits = make_splits(bundle, truth, folds)
+    views = {s.fold: fold_view(bundle, s.train_tasks) for s in splits}
     manuals = getattr(bundle, "task_manual", None)
     manuals = None if manuals is None else np.asarray(manuals)
 
@@ -202,10 +230,11 @@ def cross_validate(
             for split in splits:
                 model = probe if split.fold == 0 else factory()
                 t0 = time.perf_counter()
-                model.fit(bundle, split.train_tasks, seed=seed + split.fold)
+                view = views[split.fold]
+                model.fit(view, split.train_tasks, seed=seed + split.fold)
                 t1 = time.perf_counter()
                 pred = _check_prediction(
-                    name, model.predict(bundle, split.test_tasks), split, demo_task
+                    name, model.predict(view, split.test_tasks), split, demo_task
                 )
                 t2 = time.perf_counter()
                 values = metrics.score(pred, truth.demo[split.test_tasks], dense)

@@ -152,3 +152,64 @@ def test_a_pickled_library_is_refused(checkpoint: tuple[Any, Any, Path], tmp_pat
     (bad / "library.npz").write_bytes(buf.getvalue())
     with pytest.raises(ValueError, match="library.npz"):
         load_checkpoint(bad)
+
+
+def _with_test_only_word(used: bool) -> Any:
+    """The tiny bundle plus one vocabulary column that only fold 0's (test) tasks may use."""
+    from ml.bundle import Bundle
+
+    b = _elsewhere()
+    extra = np.zeros((b.n_tasks, 1), np.float32)
+    if used:
+        extra[b.task_fold == 0] = 1.0
+    return Bundle(**{**b.arrays(), "L": np.concatenate([b.L, extra], axis=1)})
+
+
+class SeesL:
+    """Records the L rows it is given at fit and at predict time."""
+
+    name = "sees_l"
+    requires: frozenset[str] = frozenset()
+    seen: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def fit(self, bundle: Any, train_tasks: np.ndarray, *, seed: int) -> None:
+        self.train = np.asarray(train_tasks)
+        self.fit_L = np.asarray(bundle.L).copy()
+
+    def predict(self, bundle: Any, test_tasks: np.ndarray) -> np.ndarray:
+        SeesL.seen.append((self.fit_L, np.asarray(bundle.L).copy()))
+        first = np.flatnonzero(np.isin(bundle.demo_task, self.train))[0]
+        return np.full(len(test_tasks), first, dtype=np.int64)
+
+
+def test_every_model_gets_the_training_vocabulary_of_its_fold() -> None:
+    b = _with_test_only_word(used=True)
+    SeesL.seen = []
+    evaluate.cross_validate(b, {"sees_l": SeesL}, folds=3, log=lambda m: None)
+    assert len(SeesL.seen) == 3
+    for fold, (fit_l, predict_l) in enumerate(SeesL.seen):
+        np.testing.assert_array_equal(fit_l, predict_l)  # one view for both calls
+        if fold == 0:  # the word no training instruction uses is unknown: zero everywhere
+            assert not fit_l[:, -1].any()
+        else:  # fold 0's tasks are training tasks here: the word is known
+            np.testing.assert_array_equal(fit_l[:, -1], b.L[:, -1])
+        np.testing.assert_array_equal(fit_l[:, :-1], b.L[:, :-1])
+    assert b.L[:, -1].any()  # the bundle itself is untouched
+
+
+@pytest.mark.parametrize("name", ["tasksim_weights", "deep_multimodal_no_embedding", "ours"])
+def test_a_word_only_test_instructions_use_changes_no_prediction(name: str) -> None:
+    from ml.train import EmbeddingModel
+
+    def make() -> Any:
+        if name == "ours":
+            return EmbeddingModel(quick())
+        return _factory(name)()
+
+    rows = []
+    for used in (True, False):
+        b = _with_test_only_word(used)
+        res = evaluate.cross_validate(b, {name: make}, folds=3, log=lambda m: None)
+        rows.append(res.to_json()["models"][name]["per_fold"][0])
+    for key in ("accuracy", "dtw_mt_per_instruction"):
+        assert rows[0][key] == rows[1][key], (key, rows)
