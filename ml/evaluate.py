@@ -57,6 +57,16 @@ REQUIREMENT_EXPERTS = "expert_demos"
 """Pseudo-key a model may list in ``requires``: the bundle has ``demo_source`` with an expert."""
 
 
+class ModelFailed(ValueError):
+    """A model raised while it was fitted or predicted (not bad input: the bundle passed every
+    check). ``name`` is the row, ``__cause__`` the original exception; the message keeps the
+    original's so that callers matching on it still can."""
+
+    def __init__(self, name: str, exc: BaseException) -> None:
+        super().__init__(f"model {name!r} failed: {type(exc).__name__}: {exc}")
+        self.name = name
+
+
 def skip_reason(model: Any, bundle: Any) -> str | None:
     """Why ``model`` cannot run on ``bundle`` (None when it can).
 
@@ -202,7 +212,8 @@ def cross_validate(
 
     ``seed + fold`` seeds each fit. ``keep_fold_models`` names models whose fold-0 fit is kept
     (for the report's t-SNE figures). With ``keep_going`` a model that raises is reported as
-    ``{"error": message}`` instead of stopping the run. ``log`` receives progress lines.
+    ``{"error": message}`` instead of stopping the run; without it the first failure stops the
+    run as :class:`ModelFailed`. ``log`` receives progress lines.
     """
     say = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     if not models:
@@ -250,7 +261,7 @@ def cross_validate(
                     kept[name] = model
         except Exception as exc:  # noqa: BLE001 - reported per row when asked to keep going
             if not keep_going:
-                raise
+                raise ModelFailed(name, exc) from exc
             say(f"{name}: error {type(exc).__name__}: {exc}")
             out[name] = {"error": f"{type(exc).__name__}: {exc}"}
             continue

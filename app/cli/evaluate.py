@@ -4,7 +4,9 @@
     robobarista evaluate --dataset DIR --models chance,tasksim_weights,ours
 
 Bad input (an unreadable bundle or dataset, an unknown model, a fold with nothing to score)
-exits with status 2 and one line on stderr naming the file (and line, for dataset files).
+exits with status 2 and one line on stderr naming the file (and line, for dataset files),
+before any model is fitted. A model that fails on good input exits with status 1 naming the
+model (``--keep-going`` reports it as an ``error`` row and runs the others).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ if TYPE_CHECKING:
     from ml.bundle import Bundle
 
 EXIT_BAD_INPUT = 2
+EXIT_MODEL_FAILED = 1
 
 
 def _fail(message: str) -> NoReturn:
@@ -91,6 +94,9 @@ def evaluate_command(
             keep_fold_models=keep,
             keep_going=keep_going,
         )
+    except evaluate.ModelFailed as exc:  # the input was fine: the model itself broke
+        typer.echo(f"evaluate: {exc} (--keep-going reports it and runs the other rows)", err=True)
+        raise typer.Exit(EXIT_MODEL_FAILED) from None
     except ValueError as exc:
         _fail(f"{features or dataset}: {exc}")
     result = ev.to_json()

@@ -251,3 +251,31 @@ def test_bundle_type_is_what_the_cli_loads(tmp_path: Path) -> None:
     path = tmp_path / "ok.npz"
     np.savez(path, **_good_arrays())
     assert isinstance(load_bundle(path), Bundle)
+
+
+class Broken(NeverFit):
+    """Fails inside its fit on a good bundle: a model failure, not bad input."""
+
+    name = "broken"
+
+    def fit(self, bundle: Any, train_tasks: np.ndarray, *, seed: int) -> None:
+        raise ValueError("kaput")
+
+
+def test_a_model_failing_on_good_input_is_not_called_bad_input(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setitem(ml.baselines.BASELINES, "broken", Broken)
+    path = tmp_path / "good.npz"
+    save_bundle(tiny_bundle(), path)
+    res = _invoke("evaluate", "--features", str(path), "--folds", "3", "--models", "broken")
+    assert res.exit_code == 1, res.output
+    assert "model 'broken' failed: ValueError: kaput" in _stderr(res)
+    out = tmp_path / "eval.json"
+    res = _invoke(
+        "evaluate", "--features", str(path), "--folds", "3", "--models", "broken,chance",
+        "--keep-going", "--json", str(out),
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    rows = json.loads(out.read_text())["models"]
+    assert rows["broken"] == {"error": "ValueError: kaput"} and "accuracy" in rows["chance"]
