@@ -30,6 +30,12 @@ Choices where the paper is silent (each a TrainConfig field):
 - Pre-training compares the embedding layers before their ReLU (ml/training/embedding.py).
 - The h2,pl pre-training keeps its epoch with the best held-out score (each held-out point
   cloud picks the most similar training language; DTW-MT of that task's tau*), not the last.
+- Before fine-tuning, every pre-trained layer is scaled back to the Frobenius norm its weights
+  had at initialisation (weights and bias by the same factor, so each unit keeps its
+  hyperplane): ``TrainConfig.pretrain_rescale``. Pre-training grows the weights (the SDA
+  layer on the point cloud from norm 8 to 29) and from that scale the h3 hinge is satisfied
+  on the training tasks within a few epochs and overfits; the rescaled network keeps what
+  pre-training learned (the directions) and fine-tunes like a fresh one (docs/models.md).
 """
 
 from __future__ import annotations
@@ -103,6 +109,29 @@ def init_net(
     return net
 
 
+def weight_norms(net: torch.nn.Module) -> dict[str, float]:
+    """Frobenius norm of the weight of every linear layer of ``net``, by module name."""
+    return {
+        name: float(m.weight.detach().norm())
+        for name, m in net.named_modules()
+        if isinstance(m, torch.nn.Linear)
+    }
+
+
+def restore_scale(net: torch.nn.Module, norms: dict[str, float]) -> None:
+    """Scale each linear layer (weight and bias alike) so its weight norm is ``norms[name]``.
+
+    Directions and each unit's hyperplane are kept; only the layer's gain changes. Layers that
+    pre-training did not touch already have their initial norm (factor 1)."""
+    with torch.no_grad():
+        for name, m in net.named_modules():
+            if isinstance(m, torch.nn.Linear) and name in norms:
+                factor = norms[name] / max(float(m.weight.norm()), 1e-12)
+                m.weight.mul_(factor)
+                if m.bias is not None:
+                    m.bias.mul_(factor)
+
+
 class EmbeddingModel:
     """Our model (and its Table 1 ablations) behind the evaluation's Model protocol."""
 
@@ -149,6 +178,7 @@ class EmbeddingModel:
         data = fitdata.prepare(bundle, train_tasks, cfg, rng)
         tau = trajectory_vectors_from_fixed(bundle.T)
         net = init_net(bundle, np.asarray(train_tasks), data.lib, tau, cfg).to(device)
+        init_norms = weight_norms(net)
         t = _tensors(bundle, data, tau, cfg, device)
         validate = len(data.val_tasks) > 0
         history: dict[str, Any] = {}
@@ -172,6 +202,8 @@ class EmbeddingModel:
                         net, t, sets, cfg, crng, bar, validate=validate
                     )
                     run["h2_tau"] = embedding.pretrain_tau(net, t, sets, cfg, crng, bar)
+                if cfg.pretrain != "none" and cfg.pretrain_rescale:
+                    restore_scale(net, init_norms)
                 run["h3"] = embedding.finetune(net, t, sets, cfg, crng, bar, validate=validate)
                 keep = embedding.library_mask(sets, cfg, device)
                 score = embedding.validation_score(net, t, keep) if validate else float("nan")

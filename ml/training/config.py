@@ -38,8 +38,10 @@ class TrainConfig:
     sda_epochs: int = 15  # per auto-encoder
     sda_corruption: float = 0.2  # masking-noise probability of the de-noising auto-encoders
     sda_sparsity: float = 1e-3  # L1 weight on the hidden activations
-    pretrain_epochs: int = 20  # h2,pl metric pre-training
+    pretrain_epochs: int = 80  # h2,pl metric pre-training, at most (its best epoch is kept)
     pretrain_tau_epochs: int = 10  # h2,tau metric pre-training (10 and 40 score the same)
+    pretrain_rescale: bool = True  # before fine-tuning, scale every pre-trained layer back to
+    #                                its initial weight norm (directions kept; ml/train.py)
     finetune_epochs: int = 80  # h3 fine-tuning, at most
     patience: int = 16  # epochs without a better validation score before stopping
     eval_every: int = 2  # epochs between validation scores

@@ -224,3 +224,58 @@ def test_bad_input_fails_before_training() -> None:
         m.predict(b, np.array([0]))
     with pytest.raises(ValueError, match="t_S <= t_D"):
         TrainConfig(thresholds=((10.0, 5.0),))
+
+
+def test_restore_scale_keeps_directions_and_sets_the_initial_norms() -> None:
+    """Pre-training grows weights; ``restore_scale`` brings each layer back to its initial norm
+    (weight and bias by one factor), so a rescaled layer's output is a positive multiple of what
+    it was on the same input: its ReLU units fire on the same inputs as before."""
+    from ml.model import EmbeddingConfig, EmbeddingNet
+    from ml.train import restore_scale, weight_norms
+
+    torch.manual_seed(0)
+    net = EmbeddingNet(EmbeddingConfig(n_p=12, n_l=5, n_tau=150))
+    norms = weight_norms(net)
+    with torch.no_grad():  # what a pre-training that multiplies the weights would leave
+        net.pl.l1_p.weight.mul_(3.0)
+        net.pl.l1_p.bias.mul_(3.0)
+        net.traj.l2.weight.mul_(0.5)
+        net.traj.l2.bias.mul_(0.5)
+    p, lang = torch.rand(4, 12), torch.rand(4, 5)
+    before = net.pl.h1(p, lang)[0]
+    restore_scale(net, norms)
+    after = weight_norms(net)
+    assert after == pytest.approx(norms, rel=1e-5)
+    assert torch.allclose(net.pl.h1(p, lang)[0] * 3.0, before, atol=1e-5)
+
+
+def test_pretraining_is_rescaled_before_fine_tuning_only_when_asked(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """With ``pretrain_rescale`` fine-tuning starts from the initial weight norms; without it,
+    from the grown norms that pre-training leaves."""
+    import ml.train as train
+    from ml.train import weight_norms
+
+    initial: list[dict[str, float]] = []
+    at_finetune: list[dict[str, float]] = []
+    make_net, finetune = train.init_net, embedding.finetune
+
+    def record_init(*args, **kwargs):  # type: ignore[no-untyped-def]
+        net = make_net(*args, **kwargs)
+        initial.append(weight_norms(net))
+        return net
+
+    def record_finetune(net, *args, **kwargs):  # type: ignore[no-untyped-def]
+        at_finetune.append(weight_norms(net))
+        return finetune(net, *args, **kwargs)
+
+    monkeypatch.setattr(train, "init_net", record_init)
+    monkeypatch.setattr(embedding, "finetune", record_finetune)
+    b = tiny_bundle()
+    for rescale in (True, False):
+        cfg = quick(sda_epochs=3, pretrain_epochs=3, pretrain_tau_epochs=3, finetune_epochs=1)
+        EmbeddingModel(replace(cfg, pretrain_rescale=rescale)).fit(b, np.arange(b.n_tasks))
+    assert at_finetune[0] == pytest.approx(initial[0], rel=1e-4)
+    grown = [k for k in initial[1] if at_finetune[1][k] != pytest.approx(initial[1][k], rel=1e-3)]
+    assert {"pl.l1_p", "pl.l2_p", "traj.l1"} <= set(grown)
