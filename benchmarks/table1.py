@@ -11,6 +11,12 @@ caches the bundle (.npz) and ``--distances`` its all-pairs DTW-MT (.npy, spot-ch
 ``ml.dtw`` when loaded) between runs. Timings depend on the machine; the load average is
 printed with them.
 
+``--fit-seeds N`` repeats the cross-validation with N fit seeds (0, 100, 200, ...) on the same
+folds and pools them: each row's mean and standard deviation are then over the N x k (seed, fold)
+results, its curve the mean of the seeds' curves, and ``fit_seeds`` lists the seeds. One seed's
+table ranks close rows by chance (two rows 1-2 points apart swap between seeds); pooling says
+which differences hold.
+
 Rows can be run in separate processes (``--models a,b``, each printing its JSON) and merged:
 
     .venv/bin/python benchmarks/table1.py --merge r1.json r2.json --report out/table1 \
@@ -46,6 +52,7 @@ def main() -> None:
     ap.add_argument("--report", type=Path, default=None)
     ap.add_argument("--bundle", type=Path, default=None, help="cache of the feature bundle")
     ap.add_argument("--keep-going", action="store_true")
+    ap.add_argument("--fit-seeds", type=int, default=1, help="fit seeds pooled per row")
     ap.add_argument(
         "--distances", type=Path, default=None, help="cache (.npy) of the all-pairs DTW-MT"
     )
@@ -77,16 +84,21 @@ def main() -> None:
     if args.distances is not None:
         cached_distances(bundle, args.distances)
     prepared = time.perf_counter()
-    ev = evaluate.cross_validate(
-        bundle,
-        select(args.models),
-        folds=args.folds,
-        seed=args.seed,
-        keep_fold_models=("ours",) if args.report else (),
-        keep_going=args.keep_going,
-    )
+    runs = []
+    for k in range(args.fit_seeds):
+        runs.append(
+            evaluate.cross_validate(
+                bundle,
+                select(args.models),
+                folds=args.folds,
+                seed=args.seed + 100 * k,
+                keep_fold_models=("ours",) if args.report and k == 0 else (),
+                keep_going=args.keep_going,
+            )
+        )
+    ev = runs[0]
     done = time.perf_counter()
-    out = ev.to_json()
+    out = pool_seeds([r.to_json() for r in runs])
     out["benchmark"] = {
         "dataset": f"ml.synthetic.paper_sized(seed={args.seed})",
         "prepare_s": round(prepared - started, 1),
@@ -105,6 +117,47 @@ def main() -> None:
             train_tasks=ev.splits[0].train_tasks,
         )
     print(json.dumps(out, indent=2))
+
+
+def pool_seeds(results: list[dict]) -> dict:
+    """One evaluation JSON from runs that differ only in their fit seed (same folds).
+
+    A row's accuracy and DTW-MT become mean and std over every (seed, fold) result, its curve
+    the mean of the runs' curves; ``fit_seeds`` lists the seeds. Skipped or failed rows are
+    taken from the first run."""
+    import numpy as np
+
+    from ml.metrics import mean_std
+
+    out = dict(results[0])
+    out["fit_seeds"] = [r["seed"] for r in results]
+    models = {}
+    for name, first in results[0]["models"].items():
+        if "accuracy" not in first:
+            models[name] = first
+            continue
+        rows = [r["models"][name] for r in results]
+        folds = [
+            dict(f, seed=r["seed"])
+            for r, row in zip(results, rows, strict=True)
+            for f in row["per_fold"]
+        ]
+        manual = first["dtw_mt_per_manual"] is not None
+        curves = np.array([[a for _, a in row["curve"]] for row in rows]).mean(axis=0)
+        models[name] = {
+            "accuracy": mean_std([f["accuracy"] for f in folds]),
+            "dtw_mt_per_instruction": mean_std([f["dtw_mt_per_instruction"] for f in folds]),
+            "dtw_mt_per_manual": (
+                mean_std([f["dtw_mt_per_manual"] for f in folds]) if manual else None
+            ),
+            "curve": [[t, float(a)] for (t, _), a in zip(first["curve"], curves, strict=True)],
+            "per_seed_accuracy": [row["accuracy"]["mean"] for row in rows],
+            "fit_seeds": out["fit_seeds"],
+            "per_fold": folds,
+            "seconds": sum(row.get("seconds", 0) for row in rows),
+        }
+    out["models"] = models
+    return out
 
 
 def cached_distances(bundle, path: Path, *, checks: int = 64) -> None:
@@ -144,6 +197,7 @@ def merge(paths: list[Path], report_dir: Path | None, tsne_from: Path | None) ->
     rows = {k: v for part in parts for k, v in part["models"].items()}
     order = [n for n in TABLE_ORDER if n in rows] + [n for n in rows if n not in TABLE_ORDER]
     base["models"] = {n: rows[n] for n in order}
+    base.pop("fit_seeds", None)  # pooled rows carry their own ``fit_seeds``
     base["benchmark"] = {
         "merged_from": [p.name for p in paths],
         "runs": [part.get("benchmark") for part in parts],

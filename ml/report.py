@@ -49,7 +49,12 @@ def table_markdown(result: Mapping[str, Any]) -> str:
         "| Model | per manual DTW-MT | per instruction DTW-MT | Accuracy (%) |",
         "|---|---|---|---|",
     ]
+    pooled: list[int] | None = None
     for name, row in result["models"].items():
+        seeds = row.get("fit_seeds") or [0]
+        if len(seeds) > 1:  # benchmarks/table1.py --fit-seeds: std over seed x fold results
+            pooled = seeds
+            name = f"{name} *"
         if "skipped" in row:
             lines.append(f"| {name} | skipped: {row['skipped']} | | |")
         elif "error" in row:
@@ -59,18 +64,32 @@ def table_markdown(result: Mapping[str, Any]) -> str:
                 f"| {name} | {_cell(row['dtw_mt_per_manual'])} | "
                 f"{_cell(row['dtw_mt_per_instruction'])} | {_cell(row['accuracy'], 100.0)} |"
             )
+    if pooled is not None:
+        lines += [
+            "",
+            f"\\* pooled over fit seeds {', '.join(map(str, pooled))} on the same folds: mean "
+            f"(± std) over the {len(pooled)} x {result['folds']} (seed, fold) results.",
+        ]
     return "\n".join(lines) + "\n"
 
 
 def plot_curves(result: Mapping[str, Any], path: Path) -> None:
     """Accuracy (%) against the DTW-MT threshold for every evaluated model."""
     fig, ax = plt.subplots(figsize=(7, 5))
-    for name, row in result["models"].items():
+    cmap = plt.get_cmap("tab20")  # 16 rows: one colour each (the default cycle repeats at 10)
+    for k, (name, row) in enumerate(result["models"].items()):
         if "curve" not in row:
             continue
         curve = np.asarray(row["curve"], dtype=np.float64)
-        bold = name == "ours"
-        ax.plot(curve[:, 0], 100 * curve[:, 1], label=name, lw=2.5 if bold else 1.2)
+        ours = name.startswith("ours")  # our model and its ablations solid, baselines dashed
+        ax.plot(
+            curve[:, 0],
+            100 * curve[:, 1],
+            label=name,
+            color=cmap(k % 20),
+            ls="-" if ours else "--",
+            lw=2.5 if name == "ours" else 1.2,
+        )
     ax.axvline(10.0, color="grey", ls=":", lw=1)
     ax.set_xlabel("DTW-MT threshold")
     ax.set_ylabel("accuracy (%)")

@@ -44,6 +44,17 @@ def test_table_rows_in_table_1_layout() -> None:
     assert "5-fold" in md and "ground truth: expert" in md
 
 
+def test_rows_pooled_over_fit_seeds_are_marked() -> None:
+    """benchmarks/table1.py --fit-seeds: pooled rows get a star and the footnote names seeds."""
+    result = _result()
+    result["models"]["ours"]["fit_seeds"] = [0, 100, 200]
+    md = report.table_markdown(result)
+    assert "| ours * | - | 0.5 (± 0.1) | 50.0 (± 5.0) |" in md
+    assert "| chance | 28.0" in md
+    assert "fit seeds 0, 100, 200" in md and "3 x 5 (seed, fold)" in md
+    assert "*" not in report.table_markdown(_result())
+
+
 class _FakeEmbedding:
     """Stands in for ml.train.EmbeddingModel's embedding API (the report's only need)."""
 
