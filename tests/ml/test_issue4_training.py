@@ -24,17 +24,13 @@ import torch
 from ml.training import data as fitdata
 from ml.training import embedding, sda
 from ml.training.loop import Bar
-from tests.ml.test_train import _setup, quick
+from tests.ml.test_train import (
+    _one_thread,  # noqa: F401  (autouse: one torch thread)
+    _setup,
+    quick,
+)
 
 CFG = quick(sda_epochs=3, pretrain_epochs=4, pretrain_tau_epochs=4, finetune_epochs=4)
-
-
-@pytest.fixture(autouse=True)
-def _one_thread():  # type: ignore[no-untyped-def]
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
 
 
 def _sda(net: Any, t: Any, sets: Any, rng: np.random.Generator, seed: int) -> Any:
