@@ -73,8 +73,24 @@ def evaluate_command(
     keep_going: Annotated[
         bool, typer.Option("--keep-going", help="Report a failing model and run the rest.")
     ] = False,
+    threads: Annotated[
+        int,
+        typer.Option(
+            "--threads",
+            min=1,
+            help="CPU threads (torch and BLAS) of every fit; 1 makes a run repeatable.",
+        ),
+    ] = 1,
 ) -> None:
-    """Cross-validate Table 1's models by object fold; print the JSON (paper, "Results")."""
+    """Cross-validate Table 1's models by object fold; print the JSON (paper, "Results").
+
+    The fits run on ``--threads`` threads (default 1). Multi-threaded BLAS sums in another
+    order, and the structured SVMs and the deep scoring baselines amplify those last-bit
+    differences: the same seed on 2 threads moved `ssvm` from 60.0 to 53.4 % on the
+    paper-sized benchmark. With one thread, a run gives the same table each time."""
+    import torch
+    from threadpoolctl import threadpool_limits
+
     from ml import evaluate
     from ml import report as report_mod
     from ml.baselines import select
@@ -85,20 +101,25 @@ def evaluate_command(
         _fail(f"--models: {exc}")
     bundle = _load(features, dataset)
     keep = _embedding_rows(factories) if report is not None else ()
+    previous = torch.get_num_threads()
+    torch.set_num_threads(threads)
     try:
-        ev = evaluate.cross_validate(
-            bundle,
-            factories,
-            folds=folds,
-            seed=seed,
-            keep_fold_models=keep,
-            keep_going=keep_going,
-        )
+        with threadpool_limits(threads):
+            ev = evaluate.cross_validate(
+                bundle,
+                factories,
+                folds=folds,
+                seed=seed,
+                keep_fold_models=keep,
+                keep_going=keep_going,
+            )
     except evaluate.ModelFailed as exc:  # the input was fine: the model itself broke
         typer.echo(f"evaluate: {exc} (--keep-going reports it and runs the other rows)", err=True)
         raise typer.Exit(EXIT_MODEL_FAILED) from None
     except ValueError as exc:
         _fail(f"{features or dataset}: {exc}")
+    finally:
+        torch.set_num_threads(previous)
     result = ev.to_json()
     text = json.dumps(result, indent=2)
     if json_out is not None:

@@ -65,3 +65,28 @@ def test_too_many_folds_exits_2(bundle_file: Path) -> None:
         cli, ["evaluate", "--features", str(bundle_file), "--folds", "5", "--models", "chance"]
     )
     assert result.exit_code == 2 and "distinct" in result.output
+
+
+def test_threads_option_applies_to_the_fits_and_is_restored(
+    bundle_file: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``--threads`` sets torch's thread count while the models fit, then puts it back."""
+    import torch
+
+    from ml.baselines import chance
+
+    seen: list[int] = []
+    fit = chance.ChanceModel.fit
+
+    def spy(self, *args, **kwargs):  # type: ignore[no-untyped-def]
+        seen.append(torch.get_num_threads())
+        return fit(self, *args, **kwargs)
+
+    monkeypatch.setattr(chance.ChanceModel, "fit", spy)
+    before = torch.get_num_threads()
+    args = ["evaluate", "--features", str(bundle_file), "--folds", "2", "--models", "chance"]
+    result = CliRunner().invoke(cli, [*args, "--threads", "1"])
+    assert result.exit_code == 0, result.output
+    assert seen == [1, 1] and torch.get_num_threads() == before
+    refused = CliRunner().invoke(cli, [*args, "--threads", "0"])
+    assert refused.exit_code == 2
