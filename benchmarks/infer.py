@@ -54,7 +54,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from ml.baselines.deep import DeepScoringModel  # noqa: E402
 from ml.baselines.library import demos_of  # noqa: E402
-from ml.bundle import bundle_from_dataset, load_bundle, save_bundle  # noqa: E402
 from ml.features import trajectory_vectors_from_fixed  # noqa: E402
 from ml.index import EmbeddingIndex, warm_up  # noqa: E402
 from ml.train import VARIANTS  # noqa: E402
@@ -137,17 +136,10 @@ def main() -> None:
     torch.set_num_threads(1)
     threadpool_limits(1)  # BLAS: one thread, both models
 
-    if args.bundle is not None and args.bundle.exists():
-        bundle = load_bundle(args.bundle)
-    else:
-        from ml.synthetic import paper_sized
+    from table1 import cached_distances, paper_bundle  # same directory
 
-        bundle = bundle_from_dataset(paper_sized(seed=args.seed))
-        if args.bundle is not None:
-            save_bundle(bundle, args.bundle)
+    bundle = paper_bundle(args.seed, args.bundle)
     if args.distances is not None:
-        from table1 import cached_distances  # same directory
-
         cached_distances(bundle, args.distances)
     train = np.flatnonzero(
         (bundle.task_fold != 0) & np.isin(np.arange(bundle.n_tasks), bundle.demo_task)

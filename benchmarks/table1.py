@@ -35,6 +35,7 @@ import platform
 import shutil
 import sys
 import time
+from contextlib import nullcontext
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -66,36 +67,25 @@ def main() -> None:
         merge(args.merge, args.report, args.tsne_from)
         return
 
-    if args.threads is not None:  # several runs side by side: avoid oversubscribed OpenMP
-        import torch
-        from threadpoolctl import threadpool_limits
-
-        torch.set_num_threads(args.threads)
-        threadpool_limits(args.threads)
     started = time.perf_counter()
-    if args.bundle is not None and args.bundle.exists():
-        bundle = load_bundle(args.bundle)
-    else:
-        from ml.synthetic import paper_sized
-
-        bundle = bundle_from_dataset(paper_sized(seed=args.seed))
-        if args.bundle is not None:
-            save_bundle(bundle, args.bundle)
+    bundle = paper_bundle(args.seed, args.bundle)
     if args.distances is not None:
         cached_distances(bundle, args.distances)
     prepared = time.perf_counter()
+    limit = evaluate.fit_threads(bundle, args.threads) if args.threads else nullcontext()
     runs = []
-    for k in range(args.fit_seeds):
-        runs.append(
-            evaluate.cross_validate(
-                bundle,
-                select(args.models),
-                folds=args.folds,
-                seed=args.seed + 100 * k,
-                keep_fold_models=("ours",) if args.report and k == 0 else (),
-                keep_going=args.keep_going,
+    with limit:
+        for k in range(args.fit_seeds):
+            runs.append(
+                evaluate.cross_validate(
+                    bundle,
+                    select(args.models),
+                    folds=args.folds,
+                    seed=args.seed + 100 * k,
+                    keep_fold_models=("ours",) if args.report and k == 0 else (),
+                    keep_going=args.keep_going,
+                )
             )
-        )
     ev = runs[0]
     done = time.perf_counter()
     out = pool_seeds([r.to_json() for r in runs])
@@ -117,6 +107,28 @@ def main() -> None:
             train_tasks=ev.splits[0].train_tasks,
         )
     print(json.dumps(out, indent=2))
+
+
+def paper_bundle(seed: int, cache: Path | None):
+    """The feature bundle of ``ml.synthetic.paper_sized(seed)`` as read back from its file.
+
+    ``cache`` is loaded when it exists, else written first (a temporary file without it), so
+    every run scores the bundle exactly as stored, the one ``robobarista evaluate --features``
+    reads."""
+    import tempfile
+
+    if cache is not None and cache.exists():
+        return load_bundle(cache)
+    from ml.synthetic import paper_sized
+
+    built = bundle_from_dataset(paper_sized(seed=seed))
+    if cache is not None:
+        save_bundle(built, cache)
+        return load_bundle(cache)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bundle.npz"
+        save_bundle(built, path)
+        return load_bundle(path)
 
 
 def pool_seeds(results: list[dict]) -> dict:

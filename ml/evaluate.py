@@ -31,7 +31,8 @@ from __future__ import annotations
 import copy
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -196,6 +197,32 @@ def _check_prediction(name: str, pred: Any, split: Split, demo_task: np.ndarray)
             f"model {name!r} predicted a demonstration of a task outside the training folds"
         )
     return pred.astype(np.int64)
+
+
+@contextmanager
+def fit_threads(bundle: Any, n: int) -> Iterator[None]:
+    """Run the block (the fits of an evaluation) on ``n`` CPU threads, then restore them.
+
+    ``bundle``'s all-pairs DTW-MT is computed first, on every core, and numba's parallel layer
+    (OpenMP) is started before the limit: threadpoolctl only limits the runtimes loaded when it
+    is entered (numpy's and SciPy's OpenBLAS, OpenMP). Some baselines give different results on
+    different thread counts (``ssvm`` and ``lssvm_kinematic`` by several points on the
+    paper-sized benchmark), so a repeatable run needs every runtime limited.
+    """
+    import numba
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    bundle.demo_distances()
+    before_torch, before_numba = torch.get_num_threads(), numba.get_num_threads()
+    torch.set_num_threads(n)
+    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
+    try:
+        with threadpool_limits(n):
+            yield
+    finally:
+        torch.set_num_threads(before_torch)
+        numba.set_num_threads(before_numba)
 
 
 def cross_validate(

@@ -84,13 +84,8 @@ def evaluate_command(
 ) -> None:
     """Cross-validate Table 1's models by object fold; print the JSON (paper, "Results").
 
-    The fits run on ``--threads`` threads (default 1). Multi-threaded BLAS sums in another
-    order, and the structured SVMs and the deep scoring baselines amplify those last-bit
-    differences: the same seed on 2 threads moved `ssvm` from 60.0 to 53.4 % on the
-    paper-sized benchmark. With one thread, a run gives the same table each time."""
-    import torch
-    from threadpoolctl import threadpool_limits
-
+    The fits run on ``--threads`` threads (default 1), every runtime included
+    (``ml.evaluate.fit_threads``): some baselines give other results on other thread counts."""
     from ml import evaluate
     from ml import report as report_mod
     from ml.baselines import select
@@ -101,10 +96,8 @@ def evaluate_command(
         _fail(f"--models: {exc}")
     bundle = _load(features, dataset)
     keep = _embedding_rows(factories) if report is not None else ()
-    previous = torch.get_num_threads()
-    torch.set_num_threads(threads)
     try:
-        with threadpool_limits(threads):
+        with evaluate.fit_threads(bundle, threads):
             ev = evaluate.cross_validate(
                 bundle,
                 factories,
@@ -118,8 +111,6 @@ def evaluate_command(
         raise typer.Exit(EXIT_MODEL_FAILED) from None
     except ValueError as exc:
         _fail(f"{features or dataset}: {exc}")
-    finally:
-        torch.set_num_threads(previous)
     result = ev.to_json()
     text = json.dumps(result, indent=2)
     if json_out is not None:

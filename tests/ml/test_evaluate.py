@@ -181,3 +181,20 @@ def test_keep_going_reports_a_failing_model_and_runs_the_rest() -> None:
         log=lambda m: None,
     ).to_json()
     assert "kaput" in res["models"]["broken"]["error"] and "accuracy" in res["models"]["recorder"]
+
+
+def test_fit_threads_limits_torch_numba_and_blas_then_restores_them() -> None:
+    import numba
+    import torch
+    from threadpoolctl import threadpool_info
+
+    from ml.evaluate import fit_threads
+    from tests.ml.test_train import tiny_bundle
+
+    bundle = tiny_bundle()
+    before = (torch.get_num_threads(), numba.get_num_threads())
+    with fit_threads(bundle, 1):
+        assert torch.get_num_threads() == 1 and numba.get_num_threads() == 1
+        assert all(pool["num_threads"] == 1 for pool in threadpool_info())
+        assert "demo_dtw" in bundle._cache  # computed before the limit
+    assert (torch.get_num_threads(), numba.get_num_threads()) == before
