@@ -110,25 +110,16 @@ def main() -> None:
 
 
 def paper_bundle(seed: int, cache: Path | None):
-    """The feature bundle of ``ml.synthetic.paper_sized(seed)`` as read back from its file.
-
-    ``cache`` is loaded when it exists, else written first (a temporary file without it), so
-    every run scores the bundle exactly as stored, the one ``robobarista evaluate --features``
-    reads."""
-    import tempfile
-
+    """The feature bundle of ``ml.synthetic.paper_sized(seed)``: loaded from ``cache`` when it
+    exists, else built (and written to ``cache`` when one is named)."""
     if cache is not None and cache.exists():
         return load_bundle(cache)
     from ml.synthetic import paper_sized
 
-    built = bundle_from_dataset(paper_sized(seed=seed))
+    bundle = bundle_from_dataset(paper_sized(seed=seed))
     if cache is not None:
-        save_bundle(built, cache)
-        return load_bundle(cache)
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "bundle.npz"
-        save_bundle(built, path)
-        return load_bundle(path)
+        save_bundle(bundle, cache)
+    return bundle
 
 
 def pool_seeds(results: list[dict]) -> dict:
